@@ -1,0 +1,128 @@
+"""The command line: help for every command, results, one-line errors (tropdeg.cli)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tropdeg.cli import build_parser, main
+
+COMMANDS = [["degree"], ["fan"], ["config"], ["config", "radial"], ["config", "show"],
+            ["ideal"]]
+
+
+def _subparsers(parser):
+    for action in parser._actions:
+        if action.__class__.__name__ == "_SubParsersAction":
+            yield from action.choices.items()
+
+
+def test_every_command_is_listed_and_tested_here():
+    names = set()
+    for name, sub in _subparsers(build_parser()):
+        names.add((name,))
+        names.update((name, inner) for inner, _ in _subparsers(sub))
+    assert names == {tuple(c) for c in COMMANDS} - {("config",)} | {("config",)}
+
+
+@pytest.mark.parametrize("command", COMMANDS, ids=" ".join)
+def test_every_command_has_help_with_an_example(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([*command, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: tropdeg" in out
+    assert "example" in out
+
+
+def test_python_dash_m_works():
+    out = subprocess.run([sys.executable, "-m", "tropdeg", "--version"], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.startswith("tropdeg ")
+
+
+def test_degree_text_and_json(capsys):
+    assert main(["degree", "--model", "F", "--u", "examples/table1_v.json"]) == 0
+    out = capsys.readouterr().out
+    assert "degree      8" in out and "P^11" in out
+    assert main(["degree", "--model", "F", "--u", "examples/table1_v.json", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["degree"] == 8 and data["dim"] == 8 and data["N"] == 11
+    assert data["proposition_3_1_bound"] == 9
+
+
+def test_certificate_lists_the_terms(tmp_path, capsys):
+    cert = tmp_path / "cert.json"
+    assert main(["degree", "--model", "F", "--u", "examples/table1_u.json",
+                 "--certificate", str(cert)]) == 0
+    data = json.loads(cert.read_text())
+    assert data["degree"] == 16
+    for count in data["counts"]:
+        assert sum(t["multiplicity"] * t["det"] for t in count["terms"]) == 16
+        assert len(count["xi"]) == 15
+
+
+def test_fan_summary_json(capsys):
+    assert main(["fan", "--model", "E", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["f_vector"] == [591, 4506, 12588, 15102, 6498]
+    assert data["multiplicities"] == {"2": 6426, "4": 72}
+    assert data["provenance"]["gfan_version"].startswith("gfan")
+
+
+def test_config_radial_round_trip(tmp_path, capsys):
+    out = tmp_path / "t2.json"
+    assert main(["config", "radial", "--left", "1", "--right", "1", "--out", str(out)]) == 0
+    assert main(["config", "show", str(out), "--model", "E"]) == 0
+    assert "P^15" in capsys.readouterr().out
+
+
+def test_ideal_groups_by_degree(capsys):
+    assert main(["ideal", "--model", "Gp", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {d: len(g) for d, g in data["generators"].items()} == {"3": 1, "4": 3}
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["degree", "--model", "Q"], "unknown model"),
+        (["degree", "--model", "F", "--u", "missing.json"], "missing.json"),
+        (["fan", "--ideal", "missing.json"], "missing.json"),
+        (["config", "radial", "--left", "1", "--right", "2", "--shared"], "shared"),
+    ],
+)
+def test_errors_are_one_line_without_traceback(argv, fragment, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("tropdeg: error: ")
+    assert fragment in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "content, fragment",
+    [
+        ("{not json", "JSON"),
+        ('{"sets": {"x99": [[1]]}}', "x99"),
+        ('{"sets": {"x13": [[0, 1], [1]]}}', "length"),
+        ('{"sets": {"x13": [[-1]]}}', "-1"),
+        ('{"sets": {"x13": [[1], [1]]}}', "twice"),
+        ('{"sets": {"x13": []}}', "empty"),
+        ('{"u": [0, 1]}', "9"),
+    ],
+)
+def test_bad_configurations_are_one_line_errors(tmp_path, capsys, content, fragment):
+    path = tmp_path / "bad.json"
+    path.write_text(content)
+    assert main(["degree", "--model", "F", "--u", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err
+
+
+def test_debug_shows_the_traceback():
+    with pytest.raises(Exception, match="unknown model"):
+        main(["--debug", "degree", "--model", "Q"])

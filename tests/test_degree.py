@@ -1,0 +1,131 @@
+"""The tropical degree engine against the paper's Tables 1-3 and independent checks.
+
+Where the paper's printed number disagrees with tropdeg, the test pins the value verified by
+two independent methods and cites the evidence (README, Errata).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import tropdeg
+from tropdeg.config import parse_configuration, radial
+from tropdeg.errors import ConfigError, DimensionError
+from tropdeg.models import MATRIX_VARIABLES, builtin_model
+
+U = radial(1, 1, shared=True)  # Table 1's u = (0,0,1,0,0,1,1,1,2)
+V = radial(0, 1)  # Table 1's v = (0,0,1,0,0,1,0,0,1)
+TABLE2 = radial(1, 1)
+TABLE3 = radial(2, 2)
+
+# (model, config, dim X_[u], N, degree)
+TABLE_1 = [
+    ("F", U, 8, 14, 16),
+    ("E", U, 6, 14, 52),
+    ("G", U, 7, 14, 68),
+    ("Gp", U, 7, 14, 42),
+    ("F", V, 8, 11, 8),
+    ("E", V, 6, 11, 26),
+    ("G", V, 7, 11, 37),
+    # Errata: the paper prints G'_[v] = 19 and G''_[v] = 23.  With G' defined by the minors
+    # of matrix (13) (Example 2.4), the tropical engine and the finite-field section count
+    # both give G'_[v] = 23 and G''_[v] = 19 -- the pair is swapped, as Section 5 confirms:
+    # its matrix (25) is (13) with the y-column appended and has degree 23.
+    ("Gp", V, 7, 11, 23),
+    ("Gpp", V, 7, 11, 19),
+]
+
+TABLE_2 = [("F", 9, 24), ("E", 7, 76), ("G", 8, 104), ("Gp", 8, 56)]
+
+
+@pytest.mark.parametrize("name, config, dim, ambient, expected", TABLE_1)
+def test_table_1(name, config, dim, ambient, expected):
+    result = tropdeg.degree(name, config)
+    assert (result.dim, result.ambient, result.degree) == (dim, ambient, expected)
+
+
+@pytest.mark.parametrize("name, dim, expected", TABLE_2)
+def test_table_2(name, dim, expected):
+    result = tropdeg.degree(name, TABLE2)
+    assert (result.dim, result.ambient, result.degree) == (dim, 15, expected)
+
+
+@pytest.mark.parametrize("name, expected", [("F", 3), ("E", 10), ("G", 15), ("Gp", 9), ("Gpp", 9)])
+def test_no_distortion_gives_deg_x(name, expected):
+    result = tropdeg.degree(name)
+    assert result.degree == expected == builtin_model(name).degree
+    assert result.delta == 1
+
+
+def test_proposition_3_1_bounds_of_table_1():
+    assert [tropdeg.degree(m, U).bound for m in ("F", "E", "G", "Gp")] == [18, 60, 90, 54]
+    assert [tropdeg.degree(m, V).bound for m in ("F", "E", "G", "Gp")] == [9, 30, 45, 27]
+
+
+def test_fibre_degree_of_a_conic(user_cache):
+    """X = V(x1^2 - x0 x2), u = ({0}, {1}, {0}): X_[u] = P^2 has degree 1, the raw count is 2."""
+    conic = tropdeg.models.model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
+    config = parse_configuration({"sets": {"x1": [[1]]}}, conic.variables)
+    result = tropdeg.degree(conic, config)
+    assert (result.raw, result.delta, result.degree, result.dim) == (2, 2, 1, 2)
+
+
+def test_squaring_a_parameter_keeps_the_degree():
+    """λ entering only as λ² (every {0,1} made {0,2}) is the same variety: δ absorbs it."""
+    doubled = V.scaled_parameter(0, 2)
+    for name in ("F", "Gp"):
+        plain, squared = tropdeg.degree(name, V), tropdeg.degree(name, doubled)
+        assert squared.degree == plain.degree
+        assert squared.delta == 2 * plain.delta
+
+
+def test_shifting_every_set_keeps_the_degree():
+    for config in (V, TABLE2):
+        shifted = config.shifted((1,) * config.r)
+        assert tropdeg.degree("F", shifted).degree == tropdeg.degree("F", config).degree
+
+
+def test_symmetries_of_the_model_keep_the_degree():
+    # transposing x maps F to F and G' to G''; it exchanges the two cameras
+    transpose = [3 * (i % 3) + i // 3 for i in range(9)]
+    config = radial(1, 2)
+    moved = config.permuted(transpose)
+    assert tropdeg.degree("F", moved).degree == tropdeg.degree("F", config).degree
+    assert tropdeg.degree("Gpp", moved).degree == tropdeg.degree("Gp", config).degree
+    # swapping the first two rows preserves E and v
+    swap = [3, 4, 5, 0, 1, 2, 6, 7, 8]
+    assert tropdeg.degree("E", V.permuted(swap)).degree == 26
+
+
+def test_dependent_parameters_are_refused():
+    # two parameters that always appear together: dim X_[u] < dim X + r
+    config = parse_configuration(
+        {"sets": {"x13": [[0, 0], [1, 1]], "x23": [[0, 0], [1, 1]]}}, MATRIX_VARIABLES
+    )
+    with pytest.raises(DimensionError, match=r"dim X_\[u\] = 8 is smaller than dim X \+ r = 9"):
+        tropdeg.degree("F", config)
+
+
+def test_configuration_for_another_model_is_refused():
+    with pytest.raises(ConfigError):
+        tropdeg.degree("F", {"sets": {"y1": [[1]]}})
+
+
+@pytest.mark.normaliz
+def test_cayley_variety_degree_is_its_normalized_volume():
+    """X = P^8: X_[u] is the Cayley variety C_u, of degree Vol(Cayley polytope) (Normaliz)."""
+    import PyNormaliz
+
+    for config, expected in ((TABLE2, 10), (U, None), (V, None)):
+        points = [
+            [int(j == i) for j in range(9)] + list(a)
+            for i, a in zip(config.coordinate_index, config.exponents, strict=True)
+        ]
+        cone = PyNormaliz.Cone(polytope=points)
+        volume = int(cone.Multiplicity())
+        result = tropdeg.degree("P8", config)
+        assert result.degree == volume
+        if expected is not None:
+            assert volume == expected
+    # one parameter with initial segments: S_u has degree |u| = N - n
+    assert tropdeg.degree("P8", U).degree == 6

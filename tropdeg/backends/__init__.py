@@ -1,0 +1,1 @@
+"""Runners for external programs (gfan, ...): serialize, run, parse."""

@@ -1,0 +1,341 @@
+"""Runner for gfan (Anders Jensen), the Groebner fan and tropical variety program.
+
+Every call has one shape: serialize the input, run ``gfan _<command>``, parse or return the
+output.  The binary is located once (:func:`find_gfan`): the environment variable
+``TROPDEG_GFAN`` first, then ``gfan`` on ``PATH``, then a binary shipped by the PyPI wheel
+``passagemath-gfan`` (looked up in this interpreter's scripts directory and in the
+``sage_wheels/bin`` directory of that distribution).  Failures raise :class:`ToolError` with a
+one-line message that shows the command and the first line of gfan's stderr.
+
+Conventions: gfan uses the MAX convention, in_w(f) collects the terms of maximal w-degree, and
+its tropical fans live in R^n with the all-ones vector in the lineality space (``DIM`` and
+``LINEALITY_DIM`` count that direction).  Variables are renamed to ``x0, x1, ...`` for gfan by
+:func:`gfan_ring` / :func:`to_gfan_polys` and back by :func:`from_gfan_polys`.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import sysconfig
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from importlib import util as _importlib_util
+from pathlib import Path
+
+from tropdeg.errors import ToolError
+
+__all__ = [
+    "GfanRun",
+    "clear_cache",
+    "find_gfan",
+    "from_gfan_polys",
+    "gfan_ring",
+    "homogeneity_space_dim",
+    "initial_forms_pair",
+    "krull_dimension",
+    "polymake_int",
+    "run",
+    "run_timed",
+    "split_pair",
+    "symmetry_block",
+    "to_gfan_polys",
+    "tropical_hypersurface",
+    "tropical_traverse",
+    "version",
+]
+
+INSTALL_HINT = (
+    "install it with 'apt-get install gfan' or 'pip install passagemath-gfan', "
+    "or set TROPDEG_GFAN to the gfan binary"
+)
+
+_found: str | None = None
+
+
+def _wheel_candidates() -> list[Path]:
+    """Where the passagemath-gfan wheel may have put a ``gfan`` executable."""
+    out = []
+    scripts = sysconfig.get_path("scripts")
+    if scripts:
+        out.append(Path(scripts) / "gfan")
+    out.append(Path(sys.executable).parent / "gfan")
+    spec = _importlib_util.find_spec("sage_wheels")
+    if spec is not None and spec.submodule_search_locations:
+        for loc in spec.submodule_search_locations:
+            out.append(Path(loc) / "bin" / "gfan")
+    return out
+
+
+def find_gfan(refresh: bool = False) -> str:
+    """Path of the gfan binary (cached); raises :class:`ToolError` with install hints."""
+    global _found
+    if _found is not None and not refresh:
+        return _found
+    env = os.environ.get("TROPDEG_GFAN")
+    if env:
+        path = shutil.which(env)
+        if path is None:
+            raise ToolError(
+                f"gfan not found: TROPDEG_GFAN={env} is not an executable; {INSTALL_HINT}"
+            )
+        _found = path
+        return path
+    path = shutil.which("gfan")
+    if path is None:
+        for cand in _wheel_candidates():
+            if cand.is_file() and os.access(cand, os.X_OK):
+                path = str(cand)
+                break
+    if path is None:
+        raise ToolError(f"gfan not found on PATH; {INSTALL_HINT}")
+    _found = path
+    return path
+
+
+def clear_cache() -> None:
+    """Forget the located binary (after changing TROPDEG_GFAN or PATH)."""
+    global _found
+    _found = None
+
+
+def _command_line(args: Sequence[str]) -> str:
+    return " ".join(["gfan", *args])
+
+
+def run(
+    args: Sequence[str],
+    input_text: str = "",
+    timeout: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> str:
+    """Run ``gfan <args>`` with ``input_text`` on stdin and return its stdout.
+
+    gfan's stderr lines are passed to ``progress`` as they arrive (long traversals print their
+    progress there).  On a nonzero exit, a timeout or a missing binary a one-line
+    :class:`ToolError` is raised.  A KeyboardInterrupt kills gfan (its whole process group)
+    before it propagates.
+    """
+    binary = find_gfan()
+    cmd = [binary, *args]
+    try:
+        proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
+    except OSError as exc:
+        raise ToolError(f"cannot start {binary}: {exc.strerror}; {INSTALL_HINT}") from None
+    err_lines: list[str] = []
+    out_chunks: list[str] = []
+
+    def pump_err() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            err_lines.append(line.rstrip("\n"))
+            if progress is not None:
+                progress(line.rstrip("\n"))
+
+    def pump_out() -> None:
+        assert proc.stdout is not None
+        out_chunks.append(proc.stdout.read())
+
+    def feed() -> None:
+        assert proc.stdin is not None
+        try:
+            proc.stdin.write(input_text)
+            proc.stdin.close()
+        except BrokenPipeError:
+            pass
+
+    threads = [threading.Thread(target=f, daemon=True) for f in (pump_err, pump_out, feed)]
+    for t in threads:
+        t.start()
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill(proc)
+        raise ToolError(f"'{_command_line(args)}' timed out after {timeout} s") from None
+    except KeyboardInterrupt:
+        _kill(proc)
+        raise
+    for t in threads:
+        t.join()
+    if proc.returncode != 0:
+        first = next((ln for ln in err_lines if ln.strip()), "(no stderr)")
+        raise ToolError(
+            f"'{_command_line(args)}' failed with exit code {proc.returncode}: {first.strip()}"
+        )
+    return "".join(out_chunks)
+
+
+def _kill(proc: subprocess.Popen[str]) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        proc.kill()
+    proc.wait()
+
+
+@dataclass(frozen=True)
+class GfanRun:
+    """One gfan invocation: its command line, stdin, stdout and wall-clock seconds."""
+
+    args: tuple[str, ...]
+    input_text: str
+    output: str
+    seconds: float
+
+    @property
+    def command_line(self) -> str:
+        return _command_line(self.args)
+
+
+def run_timed(
+    args: Sequence[str],
+    input_text: str = "",
+    timeout: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> GfanRun:
+    """:func:`run`, also returning the command and its wall-clock time."""
+    start = time.monotonic()
+    out = run(args, input_text, timeout, progress)
+    return GfanRun(tuple(args), input_text, out, time.monotonic() - start)
+
+
+def version() -> str:
+    """gfan's version string, e.g. ``gfan0.6.2`` (from ``gfan _version``)."""
+    text = run(["_version"], timeout=30)
+    for line in text.splitlines():
+        if line.strip().startswith("gfan"):
+            return line.strip()
+    return text.strip().splitlines()[-1] if text.strip() else "unknown"
+
+
+# --------------------------------------------------------------------------- serialization
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def gfan_ring(n: int) -> str:
+    """gfan's ring line ``Q[x0,...,x{n-1}]``."""
+    return "Q[" + ",".join(f"x{i}" for i in range(n)) + "]"
+
+
+def to_gfan_polys(equations: Sequence[str], variables: Sequence[str]) -> str:
+    """``{p1,\\n p2, ...}`` with ``variables`` renamed to x0, x1, ... and ``**`` as ``^``."""
+    index = {v: i for i, v in enumerate(variables)}
+
+    def rename(m: re.Match[str]) -> str:
+        name = m.group(0)
+        if name not in index:
+            raise ToolError(f"unknown variable {name!r} in equation sent to gfan")
+        return f"x{index[name]}"
+
+    polys = [_IDENT.sub(rename, eq.replace("**", "^")).replace(" ", "") for eq in equations]
+    return "{" + ",\n".join(polys) + "}"
+
+
+def from_gfan_polys(text: str, variables: Sequence[str]) -> str:
+    """Rename gfan's x0, x1, ... back to ``variables``."""
+    return re.sub(r"\bx(\d+)\b", lambda m: variables[int(m.group(1))], text)
+
+
+def _vector(w: Sequence[int]) -> str:
+    return "(" + ",".join(str(int(c)) for c in w) + ")"
+
+
+def symmetry_block(generators: Sequence[Sequence[int]]) -> str:
+    """gfan's list of permutations ``{(..),(..)}`` (0-based images of 0..n-1)."""
+    return "{" + ",\n".join(_vector(g) for g in generators) + "}"
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def initial_forms_pair(
+    n: int, ideal_text: str, weight: Sequence[int], timeout: float | None = None
+) -> GfanRun:
+    """``gfan _initialforms --ideal --pair``: the pair (GB of in_w(I), GB of I) at ``weight``.
+
+    ``ideal_text`` is gfan's ``{...}`` list in variables x0..x{n-1}; ``weight`` must be
+    positive (or the ideal homogeneous).  The output is the input of ``_tropicaltraverse``.
+    """
+    text = f"{gfan_ring(n)}\n{ideal_text}\n{_vector(weight)}\n"
+    return run_timed(["_initialforms", "--ideal", "--pair"], text, timeout)
+
+
+def homogeneity_space_dim(n: int, polys_text: str, timeout: float | None = None) -> int:
+    """Dimension of the homogeneity space of a polynomial list (``_homogeneityspace``).
+
+    For the initial ideal in_w(I) this is the dimension of the Groebner cone of w, so w lies in
+    the relative interior of a maximal cone of trop(I) iff it equals the Krull dimension of I.
+    """
+    out = run(["_homogeneityspace"], f"{gfan_ring(n)}\n{polys_text}\n", timeout)
+    return polymake_int(out, "LINEALITY_DIM")
+
+
+def polymake_int(text: str, key: str) -> int:
+    """The integer stored under ``key`` in gfan's polymake-style output."""
+    m = re.search(rf"^{key}\s*\n\s*(-?\d+)", text, re.MULTILINE)
+    if m is None:
+        raise ToolError(f"gfan output has no {key} section")
+    return int(m.group(1))
+
+
+def krull_dimension(n: int, ideal_text: str, timeout: float | None = None) -> int:
+    """Krull dimension of the ideal (affine; projective dimension + 1)."""
+    out = run(["_krulldimension"], f"{gfan_ring(n)}\n{ideal_text}\n", timeout)
+    return int(out.strip().split()[-1])
+
+
+def tropical_hypersurface(n: int, poly_text: str, timeout: float | None = None) -> GfanRun:
+    """``gfan _tropicalhypersurface`` of one polynomial (``{f}``); a fan in polymake format."""
+    return run_timed(["_tropicalhypersurface"], f"{gfan_ring(n)}\n{poly_text}\n", timeout)
+
+
+def tropical_traverse(
+    pair_text: str,
+    symmetry_generators: Sequence[Sequence[int]] | None = None,
+    timeout: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> GfanRun:
+    """``gfan _tropicaltraverse [--symmetry]`` from the output of :func:`initial_forms_pair`.
+
+    With symmetry generators the output lists all cones (``CONES``, ``MAXIMAL_CONES``,
+    ``MULTIPLICITIES``) and in addition the orbit representatives (``*_ORBITS``); gfan checks
+    that the generators preserve the ideal.
+    """
+    args = ["_tropicaltraverse"]
+    text = pair_text.rstrip() + "\n"
+    if symmetry_generators:
+        args.append("--symmetry")
+        text += symmetry_block(symmetry_generators) + "\n"
+    return run_timed(args, text, timeout, progress)
+
+
+def split_pair(pair_text: str) -> tuple[str, str]:
+    """Split the output of ``_initialforms --pair`` into (initial forms, Groebner basis)."""
+    lines = pair_text.strip().splitlines()
+    body = "\n".join(lines[1:]) if lines and lines[0].startswith(("Q[", "Z/")) else pair_text
+    depth, cut = 0, None
+    for i, ch in enumerate(body):
+        if ch == "{":
+            depth += 1
+        elif ch == "}":
+            depth -= 1
+            if depth == 0:
+                cut = i + 1
+                break
+    if cut is None:
+        raise ToolError("cannot parse the output of gfan _initialforms --pair")
+    return body[:cut].strip(), body[cut:].strip()

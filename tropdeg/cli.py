@@ -1,0 +1,321 @@
+"""The ``tropdeg`` command line: a thin layer that parses, calls the library and renders.
+
+Errors caused by input or environment are one line on stderr with exit status 2; ``--debug``
+shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from tropdeg import __version__
+from tropdeg.cache import atomic_write_bytes
+from tropdeg.config import load_configuration, radial
+from tropdeg.degree import METHODS, degree
+from tropdeg.errors import TropdegError
+from tropdeg.variety import resolve_model, tropical_variety
+
+CAMERA_MODELS_HELP = (
+    "F, E, G, Gp (G'), Gpp (G''), P8, or a path to a JSON ideal file "
+    '{"name": ..., "variables": [...], "equations": [...]}'
+)
+
+EPILOG_DEGREE = """examples:
+  tropdeg degree --model E --u examples/table1_u.json
+  tropdeg degree --model G --u examples/table3.json --json
+  tropdeg degree --model F                  # no distortion: deg X
+  tropdeg degree --model my_model.json --u config.json --certificate cert.json
+"""
+
+EPILOG_FAN = """examples:
+  tropdeg fan --model E
+  tropdeg fan --model Gp --json
+  tropdeg fan --ideal my_model.json         # computed with gfan on first use, then cached
+"""
+
+EPILOG_CONFIG = """examples:
+  tropdeg config radial --left 1 --right 1 --shared   # Table 1's u
+  tropdeg config radial --left 0 --right 1            # Table 1's v
+  tropdeg config radial --left 2 --right 2 --out table3.json
+  tropdeg config show examples/table2.json --model E
+"""
+
+EPILOG_IDEAL = """examples:
+  tropdeg ideal --model Gp
+  tropdeg ideal --model my_model.json --json
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="tropdeg",
+        description=(
+            "Degrees of distortion varieties X_[u] of camera models, computed tropically "
+            "(Kileel-Kukelova-Pajdla-Sturmfels, Distortion varieties, FoCM 2018)."
+        ),
+        epilog="example:\n  tropdeg degree --model E --u examples/table1_u.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"tropdeg {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser(
+        "degree",
+        help="degree and dimension of X_[u]",
+        epilog=EPILOG_DEGREE,
+        description="Compute deg X_[u] by stable intersection (Theorem 4.4).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_model(p)
+    p.add_argument(
+        "--u",
+        metavar="FILE",
+        type=Path,
+        help="distortion configuration (JSON); omit for no distortion",
+    )
+    p.add_argument(
+        "--method", choices=METHODS, default="tropical", help="degree method (default: tropical)"
+    )
+    p.add_argument(
+        "--seeds",
+        metavar="S",
+        type=int,
+        nargs="+",
+        default=[1, 2],
+        help="seeds of the independent generic translates ξ (default: 1 2)",
+    )
+    p.add_argument(
+        "--certificate",
+        metavar="OUT",
+        type=Path,
+        help="write the contributing (cone, T, m, |det|) terms and ξ as JSON",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(run=cmd_degree)
+
+    p = sub.add_parser(
+        "fan",
+        help="summary of the tropical variety trop(X)",
+        epilog=EPILOG_FAN,
+        description="Print Table 4's numbers (in R^n/R1) and the provenance of trop(X).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--model", help=CAMERA_MODELS_HELP)
+    group.add_argument("--ideal", metavar="FILE", type=Path, help="a user model's JSON file")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(run=cmd_fan)
+
+    p = sub.add_parser(
+        "config",
+        help="build or check distortion configurations",
+        epilog=EPILOG_CONFIG,
+        description="Build configurations from camera models, or validate a file.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    csub = p.add_subparsers(dest="config_command", metavar="ACTION", required=True)
+    q = csub.add_parser(
+        "radial",
+        help="the division model's configuration (equations (5), (21), (22))",
+        epilog=EPILOG_CONFIG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    q.add_argument(
+        "--left",
+        type=int,
+        required=True,
+        metavar="K",
+        help="distortion terms of the left camera (U2, rows of x)",
+    )
+    q.add_argument(
+        "--right",
+        type=int,
+        required=True,
+        metavar="K",
+        help="distortion terms of the right camera (U1, columns of x)",
+    )
+    q.add_argument(
+        "--shared", action="store_true", help="one set of parameters for both cameras (Table 1's u)"
+    )
+    q.add_argument("--out", type=Path, metavar="FILE", help="write the JSON here")
+    q.set_defaults(run=cmd_config_radial)
+    q = csub.add_parser(
+        "show",
+        help="validate a configuration file and print it",
+        epilog=EPILOG_CONFIG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    q.add_argument("file", type=Path)
+    _add_model(q)
+    q.add_argument("--json", action="store_true", help="print the canonical JSON")
+    q.set_defaults(run=cmd_config_show)
+
+    p = sub.add_parser(
+        "ideal",
+        help="the generators of the ideal of X",
+        epilog=EPILOG_IDEAL,
+        description="Print the generators of I(X), grouped by degree.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_model(p)
+    p.add_argument("--json", action="store_true", help="print the generators as JSON")
+    p.set_defaults(run=cmd_ideal)
+    return parser
+
+
+def _add_model(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", required=True, help=CAMERA_MODELS_HELP)
+
+
+def _emit(args: argparse.Namespace, data: dict[str, Any], lines: Sequence[str]) -> None:
+    if getattr(args, "json", False):
+        print(json.dumps(data, indent=2))
+    else:
+        print("\n".join(lines))
+
+
+def _progress(done: int, total: int) -> None:
+    if sys.stderr.isatty() and (done == total or done % 500 == 0):
+        end = "\n" if done == total else "\r"
+        print(f"  faces {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+
+def cmd_degree(args: argparse.Namespace) -> int:
+    variety = tropical_variety(args.model, progress=_say)
+    config = load_configuration(args.u, variety.model.variables) if args.u is not None else None
+    result = degree(
+        variety.model, config, method=args.method, seeds=tuple(args.seeds), progress=_progress
+    )
+    if args.certificate is not None:
+        text = json.dumps(result.certificate(), indent=1) + "\n"
+        atomic_write_bytes(args.certificate, text.encode())
+    data = result.to_json()
+    data["config"] = str(args.u) if args.u is not None else None
+    bound = "n/a (not a one-parameter configuration of initial segments)"
+    if result.bound is not None:
+        bound = (
+            f"{result.bound} ({'attained' if result.bound == result.degree else 'not attained'})"
+        )
+    lines = [
+        f"model       {result.model}",
+        f"config      {args.u if args.u is not None else 'none (no distortion)'}",
+        f"dimension   {result.dim}",
+        f"ambient     P^{result.ambient}",
+        f"degree      {result.degree}",
+        f"Prop. 3.1   {bound}",
+        f"delta       {result.delta} (degree of X x (C*)^r -> X_[u]; raw count {result.raw})",
+        f"method      {result.method}: stable intersection, "
+        f"{len(result.counts)} independent translates agree",
+        f"time        {result.seconds:.3f} s",
+    ]
+    _emit(args, data, lines)
+    return 0
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def cmd_fan(args: argparse.Namespace) -> int:
+    spec = args.model if args.model is not None else args.ideal
+    variety = tropical_variety(spec, progress=_say)
+    s = dict(variety.summary)
+    prov = variety.provenance
+    data = {"model": variety.model.name, "source": variety.source, **s, "provenance": prov}
+    mults = ", ".join(f"{k}: {v}" for k, v in s.get("multiplicities", {}).items())
+    pointed = s.get("dim", 0) - s.get("lineality_dim", 0)
+    lines = [
+        f"model          {variety.model.name}",
+        f"ambient        R^{s.get('ambient_dim')}" + (" / R1" if s.get("modulo_ones") else ""),
+        f"dimension      {s.get('dim')} (modulo lineality: {pointed})",
+        f"lineality      {s.get('lineality_dim')}",
+        f"f-vector       ({', '.join(map(str, s.get('f_vector', [])))})",
+        f"maximal cones  {s.get('n_maximal_cones')}",
+        f"multiplicities {mults}  (multiplicity: number of maximal cones)",
+        f"convention     {s.get('convention')} (as computed by gfan)",
+        f"source         {variety.source}",
+    ]
+    if prov.get("gfan_version"):
+        lines.append(f"gfan           {prov.get('gfan_version')}, {prov.get('date', '')}")
+    for cmd in prov.get("commands", []):
+        lines.append(f"  command      {cmd}")
+    if prov.get("checks"):
+        for key, val in prov["checks"].items():
+            lines.append(f"  check        {key}: {val}")
+    _emit(args, data, lines)
+    return 0
+
+
+def cmd_config_radial(args: argparse.Namespace) -> int:
+    cfg = radial(args.left, args.right, shared=args.shared)
+    text = json.dumps(cfg.to_json(), indent=1) + "\n"
+    if args.out is not None:
+        atomic_write_bytes(args.out, text.encode())
+        print(f"wrote {args.out}: r = {cfg.r}, N = {cfg.N} ({cfg.N + 1} coordinates)")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_config_show(args: argparse.Namespace) -> int:
+    model = resolve_model(args.model)
+    cfg = load_configuration(args.file, model.variables)
+    data = cfg.to_json()
+    lines = [
+        f"parameters  {', '.join(cfg.parameters) or '(none)'}  (r = {cfg.r})",
+        f"ambient     P^{cfg.N}",
+        f"coordinates {' '.join(cfg.distorted_names())}",
+    ]
+    _emit(args, data, lines)
+    return 0
+
+
+def cmd_ideal(args: argparse.Namespace) -> int:
+    model = resolve_model(args.model)
+    by_degree: dict[int, list[str]] = defaultdict(list)
+    for eq, poly in zip(model.equations, model.sympy_polys(), strict=True):
+        by_degree[poly.total_degree()].append(eq)
+    data = {
+        "model": model.name,
+        "variables": list(model.variables),
+        "generators": {str(d): gens for d, gens in sorted(by_degree.items())},
+    }
+    lines = [f"ideal of {model.name} in {', '.join(model.variables)}"]
+    for d, gens in sorted(by_degree.items()):
+        lines.append(f"degree {d}: {len(gens)} generator{'s' if len(gens) != 1 else ''}")
+        lines.extend(f"  {g}" for g in gens)
+    _emit(args, data, lines)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.run(args)
+        return code
+    except TropdegError as exc:
+        if args.debug:
+            raise
+        print(f"tropdeg: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("tropdeg: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: one line unless --debug
+        if args.debug:
+            traceback.print_exc()
+            return 1
+        print(
+            f"tropdeg: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+            file=sys.stderr,
+        )
+        return 1

@@ -1,0 +1,173 @@
+"""deg X_[u]: the library entry point, ``tropdeg.degree(model, config)``.
+
+The tropical method (Theorem 4.4 and the stable intersection of :mod:`tropdeg.intersection`):
+
+    deg X_[u] = (1/δ) · Σ_{(σ, T)} m_σ · |det A_σ[T]|,
+
+computed for two independent generic translates ξ, which must agree.  δ is the degree of
+X × (C*)^r → X_[u] (:mod:`tropdeg.torus`).  The result also reports the Proposition 3.1 bound
+deg(X)·(u_c + … + u_n) when u is a one-parameter configuration of initial segments.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from tropdeg.config import Configuration, parse_configuration
+from tropdeg.errors import MethodError
+from tropdeg.intersection import IntersectionCount, NotGeneric, count
+from tropdeg.models import Model
+from tropdeg.torus import fibre_degree
+from tropdeg.variety import TropicalVariety, tropical_variety
+
+METHODS = ("tropical",)
+
+# ξ is drawn uniformly from [0, XI_RANGE); a tie (probability ~ 1/XI_RANGE per test) redraws.
+XI_RANGE = 10**12
+MAX_DRAWS = 20
+
+
+@dataclass(frozen=True)
+class DegreeResult:
+    """The degree of X_[u] ⊂ P^N with everything needed to check it."""
+
+    model: str
+    dim: int
+    ambient: int  # N, for X_[u] ⊂ P^N
+    degree: int
+    delta: int
+    raw: int  # Σ m_σ |det A_σ[T]| = δ · degree
+    bound: int | None  # Proposition 3.1, for one-parameter initial segments
+    method: str
+    seconds: float
+    counts: tuple[IntersectionCount, ...] = field(repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "model": self.model,
+            "dim": self.dim,
+            "ambient": f"P^{self.ambient}",
+            "N": self.ambient,
+            "degree": self.degree,
+            "delta": self.delta,
+            "raw_count": self.raw,
+            "proposition_3_1_bound": self.bound,
+            "bound_attained": None if self.bound is None else self.bound == self.degree,
+            "method": self.method,
+            "seconds": round(self.seconds, 4),
+        }
+
+    def certificate(self) -> dict[str, Any]:
+        """The contributing (cone, T, m_σ, |det|) terms and ξ of each independent count."""
+        return {
+            **self.to_json(),
+            "convention": "min",
+            "counts": [
+                {
+                    "xi": list(c.xi),
+                    "total": c.total,
+                    "terms": [
+                        {
+                            "cone": t.cone,
+                            "T": list(t.rows),
+                            "multiplicity": t.multiplicity,
+                            "det": t.det,
+                        }
+                        for t in c.terms
+                    ],
+                }
+                for c in self.counts
+            ],
+        }
+
+
+def degree(
+    model: str | Model,
+    config: Configuration | dict[str, Any] | None = None,
+    *,
+    method: str = "tropical",
+    seeds: tuple[int, ...] = (1, 2),
+    progress: Callable[[int, int], None] | None = None,
+) -> DegreeResult:
+    """deg X_[u] for a model (built-in name, user-file path or Model) and a configuration.
+
+    ``config`` may be a Configuration, a dict in the JSON file format, or None (no
+    distortion, so the result is deg X).  Each seed gives an independent generic ξ; all
+    counts must agree.
+    """
+    if method not in METHODS:
+        raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    start = time.perf_counter()
+    variety = tropical_variety(model)
+    cfg = _as_configuration(config, variety)
+    delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
+    counts = tuple(_count_with_seed(variety, cfg, seed, progress) for seed in seeds)
+    totals = {c.total for c in counts}
+    if len(totals) != 1:
+        raise MethodError(
+            f"the stable intersection numbers for independent translates differ ({sorted(totals)});"
+            " this is a bug in tropdeg, please report it with the configuration"
+        )
+    raw = totals.pop()
+    if raw % delta:
+        raise MethodError(f"internal: raw count {raw} is not divisible by δ = {delta}")
+    return DegreeResult(
+        model=variety.model.name,
+        dim=variety.fan.dim - 1 + cfg.r,
+        ambient=cfg.N,
+        degree=raw // delta,
+        delta=delta,
+        raw=raw,
+        bound=proposition_3_1_bound(variety, cfg),
+        method=method,
+        seconds=time.perf_counter() - start,
+        counts=counts,
+    )
+
+
+def _as_configuration(
+    config: Configuration | dict[str, Any] | None, variety: TropicalVariety
+) -> Configuration:
+    coordinates = variety.model.variables
+    if config is None:
+        return parse_configuration({"sets": {}}, coordinates)
+    if isinstance(config, Configuration):
+        if config.coordinates != coordinates:
+            return parse_configuration(config.to_json(), coordinates)
+        return config
+    return parse_configuration(config, coordinates)
+
+
+def _count_with_seed(
+    variety: TropicalVariety,
+    cfg: Configuration,
+    seed: int,
+    progress: Callable[[int, int], None] | None,
+) -> IntersectionCount:
+    rng = random.Random(seed)
+    for _ in range(MAX_DRAWS):
+        xi = [rng.randrange(XI_RANGE) for _ in range(cfg.N + 1)]
+        try:
+            return count(variety.fan, cfg, xi, progress)
+        except NotGeneric:
+            continue
+    raise MethodError(f"no generic translate found in {MAX_DRAWS} draws (seed {seed})")
+
+
+def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> int | None:
+    """deg(X)·(u_c + … + u_n), u sorted increasingly, c = codim X (Proposition 3.1).
+
+    Defined for one-parameter configurations of initial segments with max u ≥ 1, when deg X
+    is known.
+    """
+    if not cfg.is_one_parameter_initial_segments() or variety.model.degree is None:
+        return None
+    u = sorted(cfg.initial_segment_vector())
+    if u[-1] < 1:
+        return None
+    codim = len(u) - 1 - (variety.fan.dim - 1)
+    return variety.model.degree * sum(u[codim:])

@@ -1,0 +1,486 @@
+"""Weighted pure polyhedral fans with an explicit min/max convention.
+
+A :class:`Fan` is what tropdeg knows of a tropical variety trop(X) ⊂ R^{n+1}: integer rays, an
+integer basis of the lineality space (which always contains R·1 for a projective X), the
+maximal cones as sets of ray indices, and an integer multiplicity per maximal cone
+[Maclagan–Sturmfels, Section 3.4].  A cone is ``lineality + cone(rays)``.
+
+Conventions are never guessed.  gfan works in the **max** convention; the stable intersection
+code in :mod:`tropdeg.intersection` works in the **min** convention, where
+trop_min(X) = −trop_max(X).  :meth:`Fan.in_convention` converts once, at the boundary.
+
+Derived data (dimension, faces, f-vector, lattice bases, facet inequalities, balancing) is
+computed lazily and cached on the instance.
+"""
+
+from __future__ import annotations
+
+import enum
+import re
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from itertools import combinations
+from typing import Any
+
+from tropdeg import lattice
+from tropdeg.errors import FanError
+from tropdeg.lattice import IntMatrix, IntVector
+
+
+class Convention(enum.Enum):
+    """Which tropical semiring the fan lives in: trop_min(X) = −trop_max(X)."""
+
+    MIN = "min"
+    MAX = "max"
+
+    @property
+    def opposite(self) -> Convention:
+        return Convention.MAX if self is Convention.MIN else Convention.MIN
+
+
+@dataclass(frozen=True)
+class Fan:
+    """A pure weighted polyhedral fan in R^ambient_dim.
+
+    Attributes:
+        ambient_dim: the dimension of the ambient space (n + 1 for X ⊂ P^n).
+        rays: integer vectors, representatives modulo the lineality space.
+        lineality: an integer basis of the lineality space.
+        maximal_cones: each maximal cone as a sorted tuple of ray indices.
+        multiplicities: a positive integer weight per maximal cone.
+        convention: min or max; see the module docstring.
+    """
+
+    ambient_dim: int
+    rays: IntMatrix
+    lineality: IntMatrix
+    maximal_cones: tuple[tuple[int, ...], ...]
+    multiplicities: tuple[int, ...]
+    convention: Convention
+    _cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        n = self.ambient_dim
+        if n < 1:
+            raise FanError(f"fan ambient dimension must be positive, got {n}")
+        for name, vectors in (("ray", self.rays), ("lineality vector", self.lineality)):
+            for v in vectors:
+                if len(v) != n or not all(isinstance(x, int) for x in v):
+                    raise FanError(f"{name} {v} is not an integer vector of length {n}")
+        if len(self.multiplicities) != len(self.maximal_cones):
+            raise FanError(
+                f"{len(self.maximal_cones)} maximal cones but "
+                f"{len(self.multiplicities)} multiplicities"
+            )
+        for m in self.multiplicities:
+            if not isinstance(m, int) or m <= 0:
+                raise FanError(f"multiplicity {m!r} is not a positive integer")
+        for cone in self.maximal_cones:
+            if any(not 0 <= i < len(self.rays) for i in cone):
+                raise FanError(f"cone {cone} refers to a ray index out of range")
+        if not self.maximal_cones:
+            raise FanError("a fan needs at least one maximal cone")
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def create(
+        cls,
+        ambient_dim: int,
+        rays: Iterable[Sequence[int]],
+        lineality: Iterable[Sequence[int]],
+        maximal_cones: Iterable[Iterable[int]],
+        multiplicities: Iterable[int],
+        convention: Convention,
+    ) -> Fan:
+        """Build a fan from any integer sequences (normalised to sorted int tuples)."""
+        return cls(
+            ambient_dim=int(ambient_dim),
+            rays=tuple(tuple(int(x) for x in r) for r in rays),
+            lineality=tuple(tuple(int(x) for x in v) for v in lineality),
+            maximal_cones=tuple(tuple(sorted(int(i) for i in c)) for c in maximal_cones),
+            multiplicities=tuple(int(m) for m in multiplicities),
+            convention=convention,
+        )
+
+    def in_convention(self, convention: Convention) -> Fan:
+        """This fan in the requested convention; switching negates every ray."""
+        if convention is self.convention:
+            return self
+        return Fan(
+            ambient_dim=self.ambient_dim,
+            rays=tuple(tuple(-x for x in r) for r in self.rays),
+            lineality=self.lineality,
+            maximal_cones=self.maximal_cones,
+            multiplicities=self.multiplicities,
+            convention=convention,
+        )
+
+    # ------------------------------------------------------------------ dimensions
+
+    @cached_property
+    def lineality_dim(self) -> int:
+        """Dimension of the lineality space in R^ambient_dim (R·1 included)."""
+        return lattice.rank(self.lineality, self.ambient_dim)
+
+    @cached_property
+    def dim(self) -> int:
+        """Dimension of the maximal cones in R^ambient_dim (lineality included).
+
+        Raises FanError if the maximal cones do not all have the same dimension.
+        """
+        dims = {self._span_dim(c) for c in self.maximal_cones}
+        if len(dims) != 1:
+            raise FanError(f"fan is not pure: maximal cones have dimensions {sorted(dims)}")
+        return dims.pop()
+
+    def _span_dim(self, ray_indices: Iterable[int]) -> int:
+        gens = list(self.lineality) + [self.rays[i] for i in ray_indices]
+        return lattice.rank(gens, self.ambient_dim)
+
+    # ------------------------------------------------------------------ cones
+
+    def cone_generators(self, ray_indices: Iterable[int]) -> IntMatrix:
+        """Lineality basis followed by the rays of a cone: its span is the cone's span."""
+        return tuple(self.lineality) + tuple(self.rays[i] for i in ray_indices)
+
+    def lattice_basis(self, cone_index: int) -> IntMatrix:
+        """A basis of span(σ) ∩ Z^n for the maximal cone σ with the given index."""
+        key = ("basis", cone_index)
+        if key not in self._cache:
+            gens = self.cone_generators(self.maximal_cones[cone_index])
+            self._cache[key] = lattice.saturation(gens, self.ambient_dim)
+        basis: IntMatrix = self._cache[key]
+        return basis
+
+    def facets_of(
+        self, ray_indices: tuple[int, ...]
+    ) -> tuple[tuple[tuple[int, ...], IntVector], ...]:
+        """The facets of a cone, each as (its rays, an inward integer normal).
+
+        The normal h lies in the span of the cone, vanishes on the lineality space and on
+        the facet, and satisfies h·r ≥ 0 on every ray r of the cone.  A point x of
+        span(σ) lies in σ iff h·x ≥ 0 for every facet; in relint σ iff every h·x > 0.
+        """
+        key = ("facets", ray_indices)
+        cached = self._cache.get(key)
+        if cached is not None:
+            facets_cached: tuple[tuple[tuple[int, ...], IntVector], ...] = cached
+            return facets_cached
+        n = self.ambient_dim
+        span = lattice.saturation(self.cone_generators(ray_indices), n)
+        k = len(span) - self.lineality_dim  # dimension modulo lineality
+        result: dict[tuple[int, ...], IntVector] = {}
+        if k >= 1:
+            if k == 1:
+                candidates: Iterable[tuple[int, ...]] = [()]
+            else:
+                candidates = combinations(ray_indices, k - 1)
+            for subset in candidates:
+                gens = list(self.lineality) + [self.rays[i] for i in subset]
+                if lattice.rank(gens, n) != self.lineality_dim + k - 1:
+                    continue
+                # normals in span(σ) orthogonal to the facet candidate
+                h = _normal_in_span(span, gens, n)
+                values = {i: _dot(h, self.rays[i]) for i in ray_indices}
+                if all(val >= 0 for val in values.values()):
+                    pass
+                elif all(val <= 0 for val in values.values()):
+                    h = tuple(-x for x in h)
+                else:
+                    continue
+                on_facet = tuple(i for i in ray_indices if values[i] == 0)
+                result.setdefault(on_facet, h)
+        facets = tuple(sorted(result.items()))
+        self._cache[key] = facets
+        return facets
+
+    def f_vector(self) -> tuple[int, ...]:
+        """Numbers of cones of dimension 1, 2, …, dim modulo the lineality space."""
+        return self.face_lattice().f_vector()
+
+    def multiplicity_distribution(self) -> dict[int, int]:
+        """How many maximal cones carry each multiplicity."""
+        return dict(sorted(Counter(self.multiplicities).items()))
+
+    def face_lattice(self) -> FaceLattice:
+        """All faces of the fan with their facets and inward facet normals (computed once)."""
+        if "lattice" not in self._cache:
+            self._cache["lattice"] = FaceLattice.of(self)
+        lat: FaceLattice = self._cache["lattice"]
+        return lat
+
+    def set_face_lattice(self, lat: FaceLattice) -> None:
+        """Install a face lattice read from a cache file (it is checked for consistency)."""
+        if lat.levels[-1] and tuple(f.rays for f in lat.levels[-1]) != self.maximal_cones:
+            raise FanError("face lattice does not match the maximal cones of the fan")
+        self._cache["lattice"] = lat
+
+    # ------------------------------------------------------------------ balancing
+
+    def balancing_defects(self) -> list[tuple[tuple[int, ...], IntVector]]:
+        """Codimension-one cones where the balancing condition fails, with the defect.
+
+        For a codimension-one cone τ, let π: Z^n → Z^n / (span τ ∩ Z^n) be the quotient map.
+        Balancing [Maclagan–Sturmfels, Definition 3.3.1] says Σ_{σ ⊃ τ} m_σ·u_{σ/τ} = 0,
+        where u_{σ/τ} is the primitive generator of π(σ).  The sum is the defect.
+        """
+        n = self.ambient_dim
+        adjacent: dict[tuple[int, ...], list[int]] = {}
+        for idx, cone in enumerate(self.maximal_cones):
+            for rays, _ in self.facets_of(cone):
+                adjacent.setdefault(rays, []).append(idx)
+        defects = []
+        for tau, cones in adjacent.items():
+            quotient = lattice.integer_kernel(self.cone_generators(tau), n)
+            total = [0] * len(quotient)
+            for idx in cones:
+                outside = next(i for i in self.maximal_cones[idx] if i not in tau)
+                u = lattice.primitive(lattice.mat_vec(quotient, self.rays[outside]))
+                m = self.multiplicities[idx]
+                total = [t + m * x for t, x in zip(total, u, strict=True)]
+            if any(total):
+                defects.append((tau, tuple(total)))
+        return defects
+
+    def check_balanced(self) -> None:
+        """Raise FanError unless the fan is balanced (every tropical variety is)."""
+        defects = self.balancing_defects()
+        if defects:
+            tau, total = defects[0]
+            raise FanError(
+                f"fan is not balanced at {len(defects)} codimension-one cones, e.g. at the "
+                f"cone with rays {tau} the weighted sum of primitive normals is {total}"
+            )
+
+    # ------------------------------------------------------------------ summary / I-O
+
+    def summary(self) -> dict[str, Any]:
+        """The numbers of Table 4, in R^n / R·1: dimensions, f-vector, multiplicities."""
+        has_ones = (
+            lattice.rank([*self.lineality, (1,) * self.ambient_dim], self.ambient_dim)
+            == self.lineality_dim
+        )
+        shift = 1 if has_ones else 0
+        return {
+            "ambient_dim": self.ambient_dim,
+            "convention": self.convention.value,
+            "dim": self.dim - shift,
+            "lineality_dim": self.lineality_dim - shift,
+            "modulo_ones": has_ones,
+            "f_vector": list(self.f_vector()),
+            "n_maximal_cones": len(self.maximal_cones),
+            "multiplicities": {str(k): v for k, v in self.multiplicity_distribution().items()},
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (the payload of a cache file)."""
+        return {
+            "ambient_dim": self.ambient_dim,
+            "convention": self.convention.value,
+            "rays": [list(r) for r in self.rays],
+            "lineality": [list(v) for v in self.lineality],
+            "maximal_cones": [list(c) for c in self.maximal_cones],
+            "multiplicities": list(self.multiplicities),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Fan:
+        """Inverse of :meth:`to_dict`; raises FanError on malformed data."""
+        try:
+            return cls.create(
+                ambient_dim=data["ambient_dim"],
+                rays=data["rays"],
+                lineality=data["lineality"],
+                maximal_cones=data["maximal_cones"],
+                multiplicities=data["multiplicities"],
+                convention=Convention(data["convention"]),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FanError(f"malformed fan data: {exc}") from None
+
+    @classmethod
+    def from_gfan_text(cls, text: str, convention: Convention = Convention.MAX) -> Fan:
+        """Parse a fan in gfan's / polymake's text format (``_application fan``).
+
+        Reads AMBIENT_DIM, RAYS, LINEALITY_SPACE, MAXIMAL_CONES and MULTIPLICITIES (all
+        multiplicities are 1 when the section is absent).  gfan's tropical varieties are in
+        the max convention, which is the default here.
+        """
+        sections = _gfan_sections(text)
+        try:
+            ambient = int(sections["AMBIENT_DIM"][0])
+            rays = [_int_row(line) for line in sections.get("RAYS", [])]
+            lin = [_int_row(line) for line in sections.get("LINEALITY_SPACE", [])]
+            cones = [_index_set(line) for line in sections["MAXIMAL_CONES"]]
+            if "MULTIPLICITIES" in sections:
+                mults = [int(line.split()[0]) for line in sections["MULTIPLICITIES"]]
+            else:
+                mults = [1] * len(cones)
+        except (KeyError, IndexError, ValueError) as exc:
+            raise FanError(f"cannot parse gfan fan text: missing or malformed {exc}") from None
+        return cls.create(ambient, rays, lin, cones, mults, convention)
+
+    def to_gfan_text(self) -> str:
+        """Write the fan in gfan's text format (readable by gfan and polymake)."""
+        lines = ["_application fan", "_version 2.2", "_type SymmetricFan", ""]
+        lines += ["AMBIENT_DIM", str(self.ambient_dim), ""]
+        lines += ["DIM", str(self.dim), ""]
+        lines += ["LINEALITY_DIM", str(self.lineality_dim), ""]
+        lines += ["RAYS", *(" ".join(map(str, r)) for r in self.rays), ""]
+        lines += ["N_RAYS", str(len(self.rays)), ""]
+        lines += ["LINEALITY_SPACE", *(" ".join(map(str, v)) for v in self.lineality), ""]
+        lines += [
+            "MAXIMAL_CONES",
+            *("{" + " ".join(map(str, c)) + "}" for c in self.maximal_cones),
+            "",
+        ]
+        lines += ["MULTIPLICITIES", *(str(m) for m in self.multiplicities), ""]
+        return "\n".join(lines)
+
+
+def _dot(a: Sequence[int], b: Sequence[int]) -> int:
+    return sum(x * y for x, y in zip(a, b, strict=True))
+
+
+def _normal_in_span(span: IntMatrix, facet_gens: Sequence[Sequence[int]], n: int) -> IntVector:
+    """The primitive h ∈ span with h ⊥ facet_gens (unique up to sign when codim is one)."""
+    # h = Σ c_j span_j, with (Σ c_j span_j)·g = 0 for every facet generator g.
+    system = [tuple(_dot(b, g) for b in span) for g in facet_gens]
+    coeffs = lattice.integer_kernel(system, len(span)) if system else ()
+    if len(coeffs) != 1:
+        raise FanError("internal: facet normal is not unique")
+    h = [0] * n
+    for c, b in zip(coeffs[0], span, strict=True):
+        for i in range(n):
+            h[i] += c * b[i]
+    return lattice.primitive(h)
+
+
+_SECTION = re.compile(r"^[A-Z][A-Z_0-9]*$")
+
+
+def _gfan_sections(text: str) -> dict[str, list[str]]:
+    sections: dict[str, list[str]] = {}
+    current: list[str] | None = None
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        if _SECTION.match(line):
+            current = sections.setdefault(line, [])
+        elif current is not None and not line.startswith("_"):
+            current.append(line)
+    return sections
+
+
+def _int_row(line: str) -> list[int]:
+    return [int(x) for x in line.split()]
+
+
+def _index_set(line: str) -> list[int]:
+    inner = line.strip()
+    if not (inner.startswith("{") and inner.endswith("}")):
+        raise ValueError(f"cone {line!r}")
+    return [int(x) for x in inner[1:-1].split()]
+
+
+@dataclass(frozen=True)
+class Face:
+    """A face G of the fan: its rays, its facets (indices one level down), inward normals.
+
+    ``normals[p]`` is an integer functional on R^n that vanishes on span(facet p) and is
+    positive on the rays of G outside that facet.  A point w ∈ span(G) lies in relint G iff
+    every normal is positive on w.
+    """
+
+    rays: tuple[int, ...]
+    facets: tuple[int, ...]
+    normals: IntMatrix
+
+
+@dataclass(frozen=True)
+class FaceLattice:
+    """The faces of a pure fan by dimension modulo lineality.
+
+    ``levels[j]`` holds the faces of dimension lineality_dim + j; ``levels[0]`` is the single
+    face spanned by the lineality space, and ``levels[-1]`` lists the maximal cones in the
+    fan's order.
+    """
+
+    levels: tuple[tuple[Face, ...], ...]
+
+    @classmethod
+    def of(cls, fan: Fan) -> FaceLattice:
+        top = fan.dim - fan.lineality_dim
+        n = fan.ambient_dim
+        ray_sets: list[list[tuple[int, ...]]] = [[] for _ in range(top + 1)]
+        ray_sets[top] = list(fan.maximal_cones)
+        facet_lists: list[list[tuple[tuple[int, ...], ...]]] = [[] for _ in range(top + 1)]
+        for j in range(top, 0, -1):
+            below: dict[tuple[int, ...], None] = {}
+            for rays in ray_sets[j]:
+                if len(rays) == j:  # simplicial: every (j-1)-subset is a facet
+                    facets = tuple(tuple(r for r in rays if r != x) for x in rays)
+                else:
+                    facets = tuple(f for f, _ in fan.facets_of(rays))
+                facet_lists[j].append(facets)
+                for f in facets:
+                    below.setdefault(f, None)
+            ray_sets[j - 1] = sorted(below)
+        facet_lists[0] = [()]
+        perp: dict[tuple[int, ...], IntMatrix] = {}
+
+        def annihilator(rays: tuple[int, ...]) -> IntMatrix:
+            if rays not in perp:
+                perp[rays] = lattice.integer_kernel(fan.cone_generators(rays), n)
+            return perp[rays]
+
+        levels = []
+        for j in range(top + 1):
+            index = {rays: p for p, rays in enumerate(ray_sets[j - 1])} if j else {}
+            faces = []
+            for rays, facets in zip(ray_sets[j], facet_lists[j], strict=True):
+                normals = []
+                for f in facets:
+                    extra = next(x for x in rays if x not in f)
+                    for y in annihilator(f):
+                        val = _dot(y, fan.rays[extra])
+                        if val:
+                            normals.append(y if val > 0 else tuple(-c for c in y))
+                            break
+                    else:
+                        raise FanError(f"internal: no normal separates facet {f} of {rays}")
+                faces.append(Face(rays, tuple(index[f] for f in facets), tuple(normals)))
+            levels.append(tuple(faces))
+        return cls(tuple(levels))
+
+    def to_dict(self) -> list[list[list[Any]]]:
+        return [
+            [[list(f.rays), list(f.facets), [list(h) for h in f.normals]] for f in lvl]
+            for lvl in self.levels
+        ]
+
+    @classmethod
+    def from_dict(cls, data: list[list[list[Any]]]) -> FaceLattice:
+        try:
+            return cls(
+                tuple(
+                    tuple(
+                        Face(
+                            tuple(int(x) for x in rays),
+                            tuple(int(x) for x in facets),
+                            tuple(tuple(int(x) for x in h) for h in normals),
+                        )
+                        for rays, facets, normals in lvl
+                    )
+                    for lvl in data
+                )
+            )
+        except (TypeError, ValueError) as exc:
+            raise FanError(f"malformed face lattice: {exc}") from None
+
+    def f_vector(self) -> tuple[int, ...]:
+        return tuple(len(lvl) for lvl in self.levels[1:])

@@ -1,0 +1,394 @@
+"""Two-view models X in P^8 (Section 2.3 of Kileel-Kukelova-Pajdla-Sturmfels) and user ideals.
+
+Coordinates on P^8 are the entries of a 3x3 matrix, row-major: ``x11, x12, x13, x21, ..., x33``.
+
+Built-in models (:func:`builtin_model`):
+
+* ``F``   -- fundamental matrices, V(det x); dim 7, degree 3 (Example 1.1).
+* ``E``   -- essential matrices, det x and the nine entries of 2 x x^T x - tr(x x^T) x;
+  dim 5, degree 10 (Example 2.2).
+* ``G``   -- closure of {x : k x k in E for some f}, k = diag(f, f, 1); the complete intersection
+  of det x and a quintic, dim 6, degree 15 (Example 2.3).  The ideal was derived by elimination
+  in Macaulay2 (``scripts/derive_G.py``) and is stored in ``tropdeg/data/G.json``.
+* ``Gp``  -- (G') the four maximal minors of the 3x4 matrix (13); dim 6, degree 9 (Example 2.4).
+  This is the closure of {x : k x in E for some f}, i.e. points k^{-1} e with e in E.
+  Macaulay2 confirms the four minors generate a prime ideal.
+* ``Gpp`` -- (G'') the transpose of G': closure of {x : x k in E}.
+* ``P8``  -- no equations, X = P^8.
+
+User models (:func:`load_model`) are JSON files
+``{"name": ..., "variables": [...], "equations": [...]}`` with optional ``dim``, ``degree``,
+``description``; equations are homogeneous polynomials with rational coefficients, written with
+``^`` or ``**``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from tokenize import TokenError
+from typing import Any
+
+import sympy
+
+from tropdeg.errors import ModelError
+
+__all__ = [
+    "BUILTIN_NAMES",
+    "MATRIX_VARIABLES",
+    "Model",
+    "builtin_model",
+    "check_prime_and_pure",
+    "load_model",
+    "model_from_equations",
+]
+
+MATRIX_VARIABLES: tuple[str, ...] = tuple(f"x{i}{j}" for i in range(1, 4) for j in range(1, 4))
+"""The coordinates x11, x12, ..., x33 of P^8, row-major."""
+
+BUILTIN_NAMES: tuple[str, ...] = ("F", "E", "G", "Gp", "Gpp", "P8")
+_ALIASES = {"G'": "Gp", "G''": "Gpp"}
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_ALLOWED = re.compile(r"[A-Za-z0-9_+\-*/^().\s]*")
+
+
+@dataclass(frozen=True)
+class Model:
+    """A projective variety X given by homogeneous equations in named variables.
+
+    ``dim`` and ``degree`` refer to X as a projective variety (``None`` if unknown).
+    ``provenance`` records where the equations came from; it takes no part in equality.
+    """
+
+    name: str
+    variables: tuple[str, ...]
+    equations: tuple[str, ...]
+    dim: int | None = None
+    degree: int | None = None
+    description: str = ""
+    provenance: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def ambient_dim(self) -> int:
+        """Dimension n of the ambient projective space P^n."""
+        return len(self.variables) - 1
+
+    def symbols(self) -> tuple[sympy.Symbol, ...]:
+        """The variables as sympy symbols."""
+        return tuple(sympy.Symbol(v) for v in self.variables)
+
+    def sympy_polys(self) -> tuple[sympy.Poly, ...]:
+        """The equations as sympy polynomials over QQ in :meth:`symbols`."""
+        gens = self.symbols()
+        return tuple(_to_poly(eq, self.variables, gens) for eq in self.equations)
+
+    def canonical_form(self) -> dict[str, Any]:
+        """Variables plus the expanded equations as sorted term lists, sorted.
+
+        Each equation becomes the sorted list of ``"coeff*e1,e2,...,en"`` strings; the list of
+        equations is sorted too, so the form ignores the order and the spelling of equations.
+        """
+        eqs = []
+        for p in self.sympy_polys():
+            terms = sorted(f"{c}*{','.join(map(str, m))}" for m, c in p.terms())
+            eqs.append(";".join(terms))
+        return {"variables": list(self.variables), "equations": sorted(eqs)}
+
+    def ideal_hash(self) -> str:
+        """sha256 (hex) of :meth:`canonical_form`, a stable fingerprint of the input ideal."""
+        text = json.dumps(self.canonical_form(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The model in the user-file JSON format (plus dim, degree, provenance)."""
+        return {
+            "name": self.name,
+            "variables": list(self.variables),
+            "equations": list(self.equations),
+            "dim": self.dim,
+            "degree": self.degree,
+            "description": self.description,
+            "provenance": self.provenance,
+        }
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+def _to_poly(text: str, variables: tuple[str, ...], gens: tuple[sympy.Symbol, ...]) -> sympy.Poly:
+    """Parse one equation string into a sympy Poly over QQ, raising one-line ModelErrors."""
+    if not isinstance(text, str) or not text.strip():
+        raise ModelError(f"equation {text!r} is not a nonempty string")
+    if not _ALLOWED.fullmatch(text):
+        bad = sorted(set(re.sub(r"[A-Za-z0-9_+\-*/^().\s]", "", text)))
+        raise ModelError(f"equation {text!r} contains unsupported characters {''.join(bad)!r}")
+    known = set(variables)
+    unknown = sorted({t for t in _IDENT.findall(text) if t not in known})
+    if unknown:
+        raise ModelError(f"equation {text!r} uses unknown variable(s) {', '.join(unknown)}")
+    local = dict(zip(variables, gens, strict=True))
+    try:
+        expr = sympy.parse_expr(
+            text.replace("^", "**"),
+            local_dict=local,
+            global_dict={
+                "Integer": sympy.Integer,
+                "Rational": sympy.Rational,
+                "Float": sympy.Float,
+                "Symbol": sympy.Symbol,
+            },
+        )
+    except (
+        SyntaxError,
+        TokenError,
+        TypeError,
+        ValueError,
+        ZeroDivisionError,
+        sympy.SympifyError,
+    ) as exc:
+        raise ModelError(f"cannot parse equation {text!r}: {exc.__class__.__name__}") from None
+    if not isinstance(expr, sympy.Expr):
+        raise ModelError(f"equation {text!r} is not a polynomial")
+    if expr.atoms(sympy.Float):
+        raise ModelError(f"equation {text!r} has a float coefficient; write rationals like 1/2")
+    try:
+        poly = sympy.Poly(sympy.expand(expr), *gens, domain="QQ")
+    except (sympy.PolynomialError, sympy.CoercionFailed, ValueError):
+        raise ModelError(f"equation {text!r} is not a polynomial in the variables") from None
+    return poly
+
+
+def model_from_equations(
+    name: str,
+    variables: list[str] | tuple[str, ...],
+    equations: list[str] | tuple[str, ...],
+    *,
+    dim: int | None = None,
+    degree: int | None = None,
+    description: str = "",
+    provenance: dict[str, Any] | None = None,
+) -> Model:
+    """Validate variables and equations and build a :class:`Model`.
+
+    Raises :class:`ModelError` (one line) for duplicate or malformed variable names, unknown
+    variables, unparsable or non-polynomial equations, zero or constant equations, and
+    non-homogeneous equations.  Equations are stored expanded, with ``**`` for powers.
+    """
+    if not isinstance(name, str) or not name:
+        raise ModelError("model name must be a nonempty string")
+    if not isinstance(variables, list | tuple) or not variables:
+        raise ModelError(f"model {name!r}: 'variables' must be a nonempty list of names")
+    seen: set[str] = set()
+    for v in variables:
+        if not isinstance(v, str) or not _IDENT.fullmatch(v):
+            raise ModelError(f"model {name!r}: bad variable name {v!r}")
+        if v in seen:
+            raise ModelError(f"model {name!r}: duplicate variable {v!r}")
+        seen.add(v)
+    if not isinstance(equations, list | tuple):
+        raise ModelError(f"model {name!r}: 'equations' must be a list of strings")
+    vars_t = tuple(variables)
+    gens = tuple(sympy.Symbol(v) for v in vars_t)
+    stored = []
+    for eq in equations:
+        poly = _to_poly(eq, vars_t, gens)
+        if poly.is_zero:
+            raise ModelError(f"model {name!r}: equation {eq!r} is zero")
+        if poly.total_degree() == 0:
+            raise ModelError(f"model {name!r}: equation {eq!r} is a nonzero constant")
+        if not poly.is_homogeneous:
+            raise ModelError(f"model {name!r}: equation {eq!r} is not homogeneous")
+        stored.append(str(poly.as_expr()))
+    for key, val in (("dim", dim), ("degree", degree)):
+        if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 0):
+            raise ModelError(f"model {name!r}: {key!r} must be a nonnegative integer or null")
+    return Model(name, vars_t, tuple(stored), dim, degree, description, dict(provenance or {}))
+
+
+def load_model(spec: str | Path) -> Model:
+    """A built-in model by name (``F``, ``E``, ``G``, ``G'``/``Gp``, ``G''``/``Gpp``, ``P8``)
+    or a model read from a user JSON file at path ``spec``."""
+    if isinstance(spec, str) and (spec in BUILTIN_NAMES or spec in _ALIASES):
+        return builtin_model(spec)
+    path = Path(spec)
+    if not path.is_file():
+        raise ModelError(
+            f"unknown model {str(spec)!r}: not a built-in ({', '.join(BUILTIN_NAMES)}) "
+            "and not a file"
+        )
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"{path}: malformed JSON (line {exc.lineno}: {exc.msg})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{path}: cannot read model file ({exc.__class__.__name__})") from None
+    return _model_from_dict(data, str(path))
+
+
+def _model_from_dict(data: Any, where: str) -> Model:
+    if not isinstance(data, dict):
+        raise ModelError(f"{where}: model file must hold a JSON object")
+    missing = [k for k in ("name", "variables", "equations") if k not in data]
+    if missing:
+        raise ModelError(f"{where}: missing key(s) {', '.join(missing)}")
+    try:
+        return model_from_equations(
+            data["name"],
+            data["variables"],
+            data["equations"],
+            dim=data.get("dim"),
+            degree=data.get("degree"),
+            description=data.get("description", ""),
+            provenance=data.get("provenance") or {"source": where},
+        )
+    except ModelError as exc:
+        raise ModelError(f"{where}: {exc}") from None
+
+
+# --------------------------------------------------------------------------- built-ins
+
+
+def _matrix() -> sympy.Matrix:
+    return sympy.Matrix(3, 3, [sympy.Symbol(v) for v in MATRIX_VARIABLES])
+
+
+def _model_F() -> Model:
+    return model_from_equations(
+        "F",
+        MATRIX_VARIABLES,
+        [str(_matrix().det())],
+        dim=7,
+        degree=3,
+        description="Fundamental matrices: the determinantal cubic hypersurface (Example 1.1).",
+        provenance={"source": "paper, Example 1.1", "formula": "det(x)"},
+    )
+
+
+def _model_E() -> Model:
+    x = _matrix()
+    m = 2 * x * x.T * x - (x * x.T).trace() * x
+    eqs = [str(x.det())] + [str(sympy.expand(e)) for e in m]
+    return model_from_equations(
+        "E",
+        MATRIX_VARIABLES,
+        eqs,
+        dim=5,
+        degree=10,
+        description="Essential matrices: det(x) and the nine Demazure cubics (Example 2.2).",
+        provenance={
+            "source": "paper, Example 2.2",
+            "formula": "det(x), entries of 2 x x^T x - trace(x x^T) x",
+        },
+    )
+
+
+def _model_G() -> Model:
+    text = (Path(__file__).parent / "data" / "G.json").read_text(encoding="utf-8")
+    return _model_from_dict(json.loads(text), "tropdeg/data/G.json")
+
+
+def _gp_matrix() -> sympy.Matrix:
+    s = {v: sympy.Symbol(v) for v in MATRIX_VARIABLES}
+    x11, x12, x13, x21, x22, x23, x31, x32, x33 = (s[v] for v in MATRIX_VARIABLES)
+    return sympy.Matrix(
+        [
+            [x11, x12, x13, x21 * x31 + x22 * x32 + x23 * x33],
+            [x21, x22, x23, -x11 * x31 - x12 * x32 - x13 * x33],
+            [x31, x32, x33, 0],
+        ]
+    )
+
+
+def _maximal_minors() -> list[str]:
+    m = _gp_matrix()
+    out = []
+    for drop in range(4):
+        cols = [c for c in range(4) if c != drop]
+        out.append(str(sympy.expand(m[:, cols].det())))
+    return out
+
+
+def _model_Gp() -> Model:
+    return model_from_equations(
+        "Gp",
+        MATRIX_VARIABLES,
+        _maximal_minors(),
+        dim=6,
+        degree=9,
+        description=(
+            "G': essential matrices plus one unknown focal length (Example 2.4): the four "
+            "maximal minors of the matrix (13); closure of {x : diag(f,f,1) x in E}."
+        ),
+        provenance={
+            "source": "paper, Example 2.4, matrix (13)",
+            "verified": "Macaulay2 1.21 (scripts/derive_G.m2): prime, dim 6, degree 9, equal to "
+            "the elimination ideal of {x : diag(f,f,1) x in E}",
+        },
+    )
+
+
+def _transpose_equation(eq: str) -> str:
+    return re.sub(r"x([123])([123])", r"x\2\1", eq)
+
+
+def _model_Gpp() -> Model:
+    return model_from_equations(
+        "Gpp",
+        MATRIX_VARIABLES,
+        [_transpose_equation(e) for e in _maximal_minors()],
+        dim=6,
+        degree=9,
+        description="G'': the transpose of G' (x_ij -> x_ji); closure of {x : x diag(f,f,1) in E}.",
+        provenance={"source": "paper, Table 1 / Section 5: transpose of G'"},
+    )
+
+
+def _model_P8() -> Model:
+    return model_from_equations(
+        "P8",
+        MATRIX_VARIABLES,
+        [],
+        dim=8,
+        degree=1,
+        description="The whole ambient space P^8 (no equations).",
+        provenance={"source": "trivial"},
+    )
+
+
+_BUILDERS = {
+    "F": _model_F,
+    "E": _model_E,
+    "G": _model_G,
+    "Gp": _model_Gp,
+    "Gpp": _model_Gpp,
+    "P8": _model_P8,
+}
+
+
+@cache
+def builtin_model(name: str) -> Model:
+    """The built-in model called ``name`` (``F, E, G, Gp, Gpp, P8``; also ``G'``, ``G''``)."""
+    key = _ALIASES.get(name, name)
+    if key not in _BUILDERS:
+        choices = ", ".join(BUILTIN_NAMES)
+        raise ModelError(f"unknown built-in model {name!r}; choose one of {choices}")
+    return _BUILDERS[key]()
+
+
+def check_prime_and_pure(model: Model) -> None:
+    """Not available: gfan 0.6.2 has no primality or purity test.
+
+    gfan's ``_tropicaltraverse`` assumes a prime ideal (for a non-prime ideal with pure tropical
+    variety it returns one connected component).  The built-in models were checked prime in
+    Macaulay2 (``scripts/derive_G.m2`` for G and G'; E and F are classical).  For user models no
+    check is made; this function raises :class:`ModelError` to say so explicitly.
+    """
+    raise ModelError(
+        f"model {model.name!r}: primeness/purity cannot be checked with gfan; "
+        "check it in Macaulay2 (isPrime) before trusting the tropical variety"
+    )
