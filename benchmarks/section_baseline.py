@@ -3,15 +3,15 @@
 Usage::
 
     PYTHONPATH=. python benchmarks/section_baseline.py [--seeds 0] [--timeout 900]
-        [--only T3:E,T3:G] [--jsonl out.jsonl]
+        [--primes 65521 65519] [--only T3:E,T3:G] [--jsonl out.jsonl]
 
 For each entry (model, configuration) it runs :func:`tropdeg.section.section_count` once per
-seed, one run at a time, and prints one row: the raw count δ·deg X_[u] per seed, the paper's
-printed degree, and the wall-clock and Gröbner-basis seconds.  The raw count is *not* divided
-by δ here (δ = 1 for all radial configurations of these models, but that is for
-``tropdeg.torus.fibre_degree`` to say).  ``--jsonl`` appends one JSON object per run, so a
-partial sweep keeps its results; the rows can later be joined with the tropical engine's
-timings on the key ``(table, model)``.
+seed (run j at ``primes[j % len(primes)]``), one run at a time, and prints one row: the raw
+count δ·deg X_[u] per seed, the paper's printed degree, and the wall-clock and Gröbner-basis
+seconds.  The raw count is *not* divided by δ here (δ = 1 for every radial configuration,
+since 0 ∈ u_i for all i, but that is for ``tropdeg.torus.fibre_degree`` to say).  ``--jsonl``
+appends one JSON object per run, so a partial sweep keeps its results; the rows can later be
+joined with the tropical engine's timings on the key ``(table, model)``.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from collections.abc import Callable
 from tropdeg.config import Configuration, radial
 from tropdeg.errors import TropdegError
 from tropdeg.models import builtin_model
-from tropdeg.section import section_count
+from tropdeg.section import DEFAULT_PRIME, section_count
 
 #: (table, configuration label, builder) in the paper's order.
 CONFIGS: dict[str, tuple[str, Callable[[], Configuration]]] = {
@@ -62,6 +62,8 @@ def _entries(only: str | None) -> list[tuple[str, str]]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--primes", type=int, nargs="+", default=[DEFAULT_PRIME],
+                    help="run j uses primes[j %% len(primes)] (default: %(default)s)")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per M2 run")
     ap.add_argument("--only", help="comma-separated TABLE:MODEL entries, run in that order")
     ap.add_argument("--jsonl", help="append one JSON object per run to this file")
@@ -75,13 +77,14 @@ def main(argv: list[str] | None = None) -> int:
         label, build = CONFIGS[table]
         model, config = builtin_model(name), build()
         counts, secs, gbs = [], [], []
-        for seed in args.seeds:
+        for j, seed in enumerate(args.seeds):
+            prime = args.primes[j % len(args.primes)]
             start = time.monotonic()
             try:
-                res = section_count(model, config, seed=seed, timeout=args.timeout)
+                res = section_count(model, config, seed=seed, prime=prime, timeout=args.timeout)
             except TropdegError as exc:
                 record = {"table": table, "model": name, "config": label, "seed": seed,
-                          "error": str(exc), "seconds": time.monotonic() - start}
+                          "prime": prime, "error": str(exc), "seconds": time.monotonic() - start}
                 counts.append("ERR")
                 secs.append(f"{record['seconds']:.1f}")
                 gbs.append("-")

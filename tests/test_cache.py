@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gzip
-import json
 
 import pytest
 
@@ -46,18 +45,21 @@ def test_round_trip(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["line.json.gz"]  # no temporary left
 
 
-def _rewrite(path, mutate):
-    document = json.loads(gzip.decompress(path.read_bytes()))
-    mutate(document)
-    path.write_bytes(gzip.compress(json.dumps(document).encode()))
-
-
 def test_checksum_mismatch_is_an_error(tmp_path):
     path = tmp_path / "line.json.gz"
     cache.write_fan(path, line_fan(), {})
-    _rewrite(path, lambda d: d["payload"]["multiplicities"].__setitem__(0, 5))
+    raw = gzip.decompress(path.read_bytes())
+    path.write_bytes(
+        gzip.compress(raw.replace(b'"multiplicities":[1,1,1]', b'"multiplicities":[1,5,1]'))
+    )
     with pytest.raises(CacheError, match="checksum"):
         cache.read_fan(path)
+    header, _, payload = raw.partition(b"\n")
+    path.write_bytes(
+        gzip.compress(header.replace(b'"f_vector":[3]', b'"f_vector":[4]') + b"\n" + payload)
+    )
+    with pytest.raises(CacheError, match="checksum"):
+        cache.read_header(path)
 
 
 def test_truncated_file_is_an_error(tmp_path):
@@ -74,7 +76,7 @@ def test_garbage_and_wrong_format(tmp_path):
     path.write_bytes(b"not gzip at all")
     with pytest.raises(CacheError, match="corrupted"):
         cache.read_fan(path)
-    path.write_bytes(gzip.compress(b'{"format": "something else"}'))
+    path.write_bytes(gzip.compress(b'{"format": "something else"}\n{}'))
     with pytest.raises(CacheError, match="not a tropdeg fan cache"):
         cache.read_fan(path)
     with pytest.raises(CacheError, match="does not exist"):

@@ -10,8 +10,7 @@ import pytest
 
 from tropdeg.cli import build_parser, main
 
-COMMANDS = [["degree"], ["fan"], ["config"], ["config", "radial"], ["config", "show"],
-            ["ideal"]]
+COMMANDS = [["degree"], ["fan"], ["config"], ["config", "radial"], ["config", "show"], ["ideal"]]
 
 
 def _subparsers(parser):
@@ -39,8 +38,9 @@ def test_every_command_has_help_with_an_example(command, capsys):
 
 
 def test_python_dash_m_works():
-    out = subprocess.run([sys.executable, "-m", "tropdeg", "--version"], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "tropdeg", "--version"], capture_output=True, text=True, check=True
+    ).stdout
     assert out.startswith("tropdeg ")
 
 
@@ -56,8 +56,12 @@ def test_degree_text_and_json(capsys):
 
 def test_certificate_lists_the_terms(tmp_path, capsys):
     cert = tmp_path / "cert.json"
-    assert main(["degree", "--model", "F", "--u", "examples/table1_u.json",
-                 "--certificate", str(cert)]) == 0
+    assert (
+        main(
+            ["degree", "--model", "F", "--u", "examples/table1_u.json", "--certificate", str(cert)]
+        )
+        == 0
+    )
     data = json.loads(cert.read_text())
     assert data["degree"] == 16
     for count in data["counts"]:

@@ -38,6 +38,12 @@ TABLE_1 = [
 TABLE_2 = [("F", 9, 24), ("E", 7, 76), ("G", 8, 104), ("Gp", 8, 56)]
 
 
+# Table 3 (four-parameter radial distortion, equation (22), P^24).  Errata: the paper prints
+# G 245 and G' 475; tropdeg finds G 475 and G' 245 (and G'' 245), the same swap as in
+# Table 4.  Evidence: README, Errata.
+TABLE_3 = [("F", 11, 115), ("E", 9, 354), ("G", 10, 475), ("Gp", 10, 245), ("Gpp", 10, 245)]
+
+
 @pytest.mark.parametrize("name, config, dim, ambient, expected", TABLE_1)
 def test_table_1(name, config, dim, ambient, expected):
     result = tropdeg.degree(name, config)
@@ -48,6 +54,12 @@ def test_table_1(name, config, dim, ambient, expected):
 def test_table_2(name, dim, expected):
     result = tropdeg.degree(name, TABLE2)
     assert (result.dim, result.ambient, result.degree) == (dim, 15, expected)
+
+
+@pytest.mark.parametrize("name, dim, expected", TABLE_3)
+def test_table_3(name, dim, expected):
+    result = tropdeg.degree(name, TABLE3)
+    assert (result.dim, result.ambient, result.degree) == (dim, 24, expected)
 
 
 @pytest.mark.parametrize("name, expected", [("F", 3), ("E", 10), ("G", 15), ("Gp", 9), ("Gpp", 9)])

@@ -141,3 +141,17 @@ def test_m2_failure_shows_command_and_error_line(fresh_lookup):
 def test_m2_timeout_kills_and_raises(fresh_lookup):
     with pytest.raises(ToolError, match="timed out after 1 s"):
         macaulay2.run_script("while true do sleep 1;\n", timeout=1, name="loop")
+
+
+def test_checked_rejects_disagreeing_seeds(monkeypatch):
+    from tropdeg import section
+
+    def fake(model, config, *, seed, prime, timeout):
+        return SectionResult(10 + seed, prime, seed, 2, 0.0, 0.0, "fake", "")
+
+    monkeypatch.setattr(section, "section_count", fake)
+    model, config = _conic()
+    with pytest.raises(MethodError, match="disagree"):
+        section_degree_checked(model, config, 1, seeds=(0, 1))
+    with pytest.raises(MethodError, match="two distinct seeds"):
+        section_degree_checked(model, config, 1, seeds=(0,))

@@ -1,14 +1,16 @@
-"""Cached fan files: gzip-compressed JSON with provenance and a payload checksum.
+"""Cached fan files: gzip-compressed JSON with provenance and a checksum.
 
-A cache file is ``{"format": "tropdeg-fan", "version": 1, "provenance": {...},
-"payload_sha256": "...", "payload": {...}}``.  The payload is :meth:`Fan.to_dict` plus the
-derived ``summary`` (the Table 4 numbers), so that loading needs no polyhedral computation.
-The checksum is the SHA-256 of the payload's canonical JSON (sorted keys, no spaces).
+A cache file is gzip-compressed text of two lines.  The first is a JSON header:
+``{"format": "tropdeg-fan", "version": 1, "provenance": {...}, "summary": {...},
+"sha256": "..."}``; the second is the JSON payload: :meth:`Fan.to_dict`, the face lattice
+(so that loading needs no polyhedral computation) and the lattice of the torus stabiliser of
+X.  ``sha256`` is the SHA-256 of the canonical JSON of the header without it, followed by a
+newline and the payload's bytes; it is verified on every load, so any damage gives a
+:class:`CacheError`.  The header alone answers ``tropdeg fan`` without decoding the payload.
 
 Provenance records how the fan was made: the gfan version, the exact commands, the input
-ideal and its hash, the symmetry group and the date.  Loading verifies the checksum; any
-damage gives a :class:`CacheError`.  Writes are atomic (temporary file, fsync, rename), so an
-interrupted write never leaves a half-written cache file.
+ideal and its hash, the symmetry group and the date.  Writes are atomic (temporary file,
+fsync, rename), so an interrupted write never leaves a half-written cache file.
 
 Built-in fans are shipped in the top-level ``fans/`` directory (the package ``tropdeg.fans``);
 fans of user models live in the user cache directory, keyed by the ideal's hash.
@@ -40,8 +42,10 @@ def canonical_json(obj: Any) -> bytes:
     return json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()
 
 
-def payload_checksum(payload: dict[str, Any]) -> str:
-    return hashlib.sha256(canonical_json(payload)).hexdigest()
+def checksum(header: dict[str, Any], payload: bytes) -> str:
+    """SHA-256 over the canonical header (without its checksum) and the payload bytes."""
+    fields = {k: v for k, v in header.items() if k != "sha256"}
+    return hashlib.sha256(canonical_json(fields) + b"\n" + payload).hexdigest()
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -65,54 +69,56 @@ def write_fan(
 ) -> None:
     """Write a fan cache file atomically.  The fan is checked for balancing first.
 
-    The payload also holds the face lattice (so that loading needs no polyhedral
-    computation) and, if given, the lattice M of the torus stabiliser of X
-    (:mod:`tropdeg.torus`).
+    ``stabilizer`` is the lattice M of the torus stabiliser of X (:mod:`tropdeg.torus`).
     """
     fan.check_balanced()
-    payload = fan.to_dict()
-    payload["summary"] = fan.summary()
-    payload["faces"] = fan.face_lattice().to_dict()
+    data = fan.to_dict()
+    data["faces"] = fan.face_lattice().to_dict()
     if stabilizer is not None:
-        payload["stabilizer"] = [list(v) for v in stabilizer]
-    document = {
+        data["stabilizer"] = [list(v) for v in stabilizer]
+    payload = canonical_json(data)
+    header: dict[str, Any] = {
         "format": FORMAT,
         "version": VERSION,
         "provenance": provenance,
-        "payload_sha256": payload_checksum(payload),
-        "payload": payload,
+        "summary": fan.summary(),
     }
-    raw = json.dumps(document, sort_keys=True, indent=None, separators=(",", ":")).encode()
+    header["sha256"] = checksum(header, payload)
+    raw = canonical_json(header) + b"\n" + payload
     atomic_write_bytes(Path(path), gzip.compress(raw, mtime=0))
 
 
-def read_document(path: Path) -> dict[str, Any]:
-    """Read and verify a cache file; return the whole document."""
+def _damaged(path: Path, what: str) -> CacheError:
+    return CacheError(
+        f"fan cache file {path} {what}; delete it and regenerate it with "
+        "scripts/compute_fans.py (or rerun the command, for a user model)"
+    )
+
+
+def read_verified(path: Path) -> tuple[dict[str, Any], bytes]:
+    """Read a cache file and verify its format and checksum: (header, payload bytes)."""
     path = Path(path)
     try:
         raw = gzip.decompress(path.read_bytes())
-        document = json.loads(raw)
     except FileNotFoundError:
         raise CacheError(f"fan cache file {path} does not exist") from None
-    except (OSError, EOFError, zlib.error, gzip.BadGzipFile, ValueError) as exc:
-        raise CacheError(
-            f"fan cache file {path} is corrupted or truncated ({exc}); "
-            "delete it and regenerate it with scripts/compute_fans.py"
-        ) from None
-    if not isinstance(document, dict) or document.get("format") != FORMAT:
+    except (OSError, EOFError, zlib.error, gzip.BadGzipFile) as exc:
+        raise _damaged(path, f"is corrupted or truncated ({exc})") from None
+    first, _, payload = raw.partition(b"\n")
+    try:
+        header = json.loads(first)
+    except ValueError:
+        raise _damaged(path, "is corrupted or truncated (unreadable header)") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise CacheError(f"{path} is not a tropdeg fan cache file")
-    if document.get("version") != VERSION:
+    if header.get("version") != VERSION:
         raise CacheError(
-            f"{path} has cache format version {document.get('version')}, this tropdeg reads "
+            f"{path} has cache format version {header.get('version')}, this tropdeg reads "
             f"version {VERSION}; regenerate it with scripts/compute_fans.py"
         )
-    payload = document.get("payload")
-    if not isinstance(payload, dict) or payload_checksum(payload) != document.get("payload_sha256"):
-        raise CacheError(
-            f"fan cache file {path} fails its checksum; delete it and regenerate it with "
-            "scripts/compute_fans.py"
-        )
-    return document
+    if checksum(header, payload) != header.get("sha256"):
+        raise _damaged(path, "fails its checksum (corrupted or truncated)")
+    return header, payload
 
 
 @dataclass(frozen=True)
@@ -127,21 +133,24 @@ class FanRecord:
 
 
 def read_fan(path: Path) -> FanRecord:
-    """Load a fan, its provenance and its summary from a verified cache file."""
-    document = read_document(path)
-    payload = document["payload"]
+    """Load a fan, its provenance, summary and stabiliser from a verified cache file."""
+    header, payload = read_verified(path)
     try:
-        fan = Fan.from_dict(payload)
-        if "faces" in payload:
-            fan.set_face_lattice(FaceLattice.from_dict(payload["faces"]))
-        stabilizer = payload.get("stabilizer")
+        data = json.loads(payload)
+        fan = Fan.from_dict(data)
+        if "faces" in data:
+            fan.set_face_lattice(FaceLattice.from_dict(data["faces"]))
+        stabilizer = data.get("stabilizer")
         if stabilizer is not None:
             stabilizer = tuple(tuple(int(x) for x in v) for v in stabilizer)
-    except (FanError, TypeError, ValueError) as exc:
+    except (FanError, TypeError, ValueError, KeyError) as exc:
         raise CacheError(f"fan cache file {path}: {exc}") from None
-    return FanRecord(
-        fan, document["provenance"], payload.get("summary", {}), stabilizer, Path(path)
-    )
+    return FanRecord(fan, header["provenance"], header.get("summary", {}), stabilizer, Path(path))
+
+
+def read_header(path: Path) -> dict[str, Any]:
+    """The verified header (provenance and summary) of a cache file, without the fan."""
+    return read_verified(path)[0]
 
 
 def builtin_fan_path(model_name: str) -> Path:

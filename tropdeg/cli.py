@@ -20,7 +20,7 @@ from tropdeg.cache import atomic_write_bytes
 from tropdeg.config import load_configuration, radial
 from tropdeg.degree import METHODS, degree
 from tropdeg.errors import TropdegError
-from tropdeg.variety import resolve_model, tropical_variety
+from tropdeg.variety import describe, resolve_model, tropical_variety
 
 CAMERA_MODELS_HELP = (
     "F, E, G, Gp (G'), Gpp (G''), P8, or a path to a JSON ideal file "
@@ -183,9 +183,10 @@ def _emit(args: argparse.Namespace, data: dict[str, Any], lines: Sequence[str]) 
 
 
 def _progress(done: int, total: int) -> None:
-    if sys.stderr.isatty() and (done == total or done % 500 == 0):
+    """Progress of a stable intersection: faces of trop(X) done, by dimension."""
+    if sys.stderr.isatty():
         end = "\n" if done == total else "\r"
-        print(f"  faces {done}/{total}", end=end, file=sys.stderr, flush=True)
+        print(f"  intersecting: {done}/{total}", end=end, file=sys.stderr, flush=True)
 
 
 def cmd_degree(args: argparse.Namespace) -> int:
@@ -226,7 +227,7 @@ def _say(msg: str) -> None:
 
 def cmd_fan(args: argparse.Namespace) -> int:
     spec = args.model if args.model is not None else args.ideal
-    variety = tropical_variety(spec, progress=_say)
+    variety = describe(spec, progress=_say)
     s = dict(variety.summary)
     prov = variety.provenance
     data = {"model": variety.model.name, "source": variety.source, **s, "provenance": prov}
@@ -310,6 +311,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tropdeg: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head, say
+        sys.stderr.close()
+        return 0
     except Exception as exc:  # a bug: one line unless --debug
         if args.debug:
             traceback.print_exc()

@@ -26,8 +26,9 @@ from tropdeg.variety import TropicalVariety, tropical_variety
 
 METHODS = ("tropical",)
 
-# ξ is drawn uniformly from [0, XI_RANGE); a tie (probability ~ 1/XI_RANGE per test) redraws.
-XI_RANGE = 10**12
+# ξ is drawn uniformly from [0, XI_RANGE) (the int64 engine needs ξ < 2^31); an exact tie,
+# of probability about 1/XI_RANGE per comparison, is detected and ξ is drawn again.
+XI_RANGE = 2**31 - 1
 MAX_DRAWS = 20
 
 

@@ -24,6 +24,8 @@ from functools import cached_property
 from itertools import combinations
 from typing import Any
 
+import numpy as np
+
 from tropdeg import lattice
 from tropdeg.errors import FanError
 from tropdeg.lattice import IntMatrix, IntVector
@@ -109,7 +111,7 @@ class Fan:
         """This fan in the requested convention; switching negates every ray."""
         if convention is self.convention:
             return self
-        return Fan(
+        other = Fan(
             ambient_dim=self.ambient_dim,
             rays=tuple(tuple(-x for x in r) for r in self.rays),
             lineality=self.lineality,
@@ -117,6 +119,9 @@ class Fan:
             multiplicities=self.multiplicities,
             convention=convention,
         )
+        if "lattice" in self._cache:  # same faces; inward normals change sign with the rays
+            other._cache["lattice"] = self._cache["lattice"].negated()
+        return other
 
     # ------------------------------------------------------------------ dimensions
 
@@ -214,7 +219,9 @@ class Fan:
 
     def set_face_lattice(self, lat: FaceLattice) -> None:
         """Install a face lattice read from a cache file (it is checked for consistency)."""
-        if lat.levels[-1] and tuple(f.rays for f in lat.levels[-1]) != self.maximal_cones:
+        top = lat.arrays[-1]
+        cones = tuple(tuple(int(x) for x in row if x >= 0) for row in top.rays)
+        if cones != self.maximal_cones:
             raise FanError("face lattice does not match the maximal cones of the fan")
         self._cache["lattice"] = lat
 
@@ -401,16 +408,78 @@ class Face:
     normals: IntMatrix
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
+class LevelArrays:
+    """The faces of one dimension as padded integer arrays (what the fast engine reads).
+
+    ``rays`` (F, r_max) and ``facets`` (F, f_max) are padded with −1; ``basis`` (F, j) lists,
+    per face of dimension lineality + j, the rays that extend the lineality basis to a basis
+    of its span; ``normals`` (F, f_max, n) holds the inward facet normals, padded with 0.
+    """
+
+    rays: np.ndarray
+    basis: np.ndarray
+    facets: np.ndarray
+    normals: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.rays.shape[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            name: {"shape": list(a.shape), "data": a.ravel().tolist()}
+            for name, a in (
+                ("rays", self.rays),
+                ("basis", self.basis),
+                ("facets", self.facets),
+                ("normals", self.normals),
+            )
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LevelArrays:
+        arrays = {}
+        for name in ("rays", "basis", "facets", "normals"):
+            item = data[name]
+            arrays[name] = np.array(item["data"], dtype=np.int64).reshape(item["shape"])
+        return cls(**arrays)
+
+
 class FaceLattice:
     """The faces of a pure fan by dimension modulo lineality.
 
-    ``levels[j]`` holds the faces of dimension lineality_dim + j; ``levels[0]`` is the single
-    face spanned by the lineality space, and ``levels[-1]`` lists the maximal cones in the
-    fan's order.
+    Level j holds the faces of dimension lineality_dim + j; level 0 is the single face
+    spanned by the lineality space, and the last level lists the maximal cones in the fan's
+    order.  The data is kept as :class:`LevelArrays`; :attr:`levels` gives :class:`Face`
+    objects.
     """
 
-    levels: tuple[tuple[Face, ...], ...]
+    def __init__(self, arrays: Sequence[LevelArrays]) -> None:
+        self.arrays = tuple(arrays)
+        self._levels: tuple[tuple[Face, ...], ...] | None = None
+
+    @property
+    def levels(self) -> tuple[tuple[Face, ...], ...]:
+        if self._levels is None:
+            self._levels = tuple(
+                tuple(self.face(j, i) for i in range(len(lvl))) for j, lvl in enumerate(self.arrays)
+            )
+        return self._levels
+
+    def face(self, level: int, index: int) -> Face:
+        """One face as a :class:`Face`."""
+        lvl = self.arrays[level]
+        n_facets = int((lvl.facets[index] >= 0).sum())
+        return Face(
+            tuple(int(x) for x in lvl.rays[index] if x >= 0),
+            tuple(int(x) for x in lvl.facets[index, :n_facets]),
+            tuple(tuple(int(c) for c in lvl.normals[index, p]) for p in range(n_facets)),
+        )
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, FaceLattice) and self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]
 
     @classmethod
     def of(cls, fan: Fan) -> FaceLattice:
@@ -438,49 +507,58 @@ class FaceLattice:
                 perp[rays] = lattice.integer_kernel(fan.cone_generators(rays), n)
             return perp[rays]
 
-        levels = []
+        arrays = []
         for j in range(top + 1):
             index = {rays: p for p, rays in enumerate(ray_sets[j - 1])} if j else {}
-            faces = []
-            for rays, facets in zip(ray_sets[j], facet_lists[j], strict=True):
-                normals = []
-                for f in facets:
+            count = len(ray_sets[j])
+            r_max = max((len(r) for r in ray_sets[j]), default=0)
+            f_max = max((len(f) for f in facet_lists[j]), default=0)
+            rays_arr = np.full((count, r_max), -1, dtype=np.int64)
+            basis_arr = np.zeros((count, j), dtype=np.int64)
+            facets_arr = np.full((count, f_max), -1, dtype=np.int64)
+            normals_arr = np.zeros((count, f_max, n), dtype=np.int64)
+            for i, (rays, facets) in enumerate(zip(ray_sets[j], facet_lists[j], strict=True)):
+                rays_arr[i, : len(rays)] = rays
+                basis_arr[i] = _independent_rays(fan, rays)
+                for p, f in enumerate(facets):
+                    facets_arr[i, p] = index[f]
                     extra = next(x for x in rays if x not in f)
                     for y in annihilator(f):
                         val = _dot(y, fan.rays[extra])
                         if val:
-                            normals.append(y if val > 0 else tuple(-c for c in y))
+                            normals_arr[i, p] = y if val > 0 else tuple(-c for c in y)
                             break
                     else:
                         raise FanError(f"internal: no normal separates facet {f} of {rays}")
-                faces.append(Face(rays, tuple(index[f] for f in facets), tuple(normals)))
-            levels.append(tuple(faces))
-        return cls(tuple(levels))
+            arrays.append(LevelArrays(rays_arr, basis_arr, facets_arr, normals_arr))
+        return cls(arrays)
 
-    def to_dict(self) -> list[list[list[Any]]]:
-        return [
-            [[list(f.rays), list(f.facets), [list(h) for h in f.normals]] for f in lvl]
-            for lvl in self.levels
-        ]
+    def to_dict(self) -> list[dict[str, Any]]:
+        return [lvl.to_dict() for lvl in self.arrays]
 
     @classmethod
-    def from_dict(cls, data: list[list[list[Any]]]) -> FaceLattice:
+    def from_dict(cls, data: list[dict[str, Any]]) -> FaceLattice:
         try:
-            return cls(
-                tuple(
-                    tuple(
-                        Face(
-                            tuple(int(x) for x in rays),
-                            tuple(int(x) for x in facets),
-                            tuple(tuple(int(x) for x in h) for h in normals),
-                        )
-                        for rays, facets, normals in lvl
-                    )
-                    for lvl in data
-                )
-            )
-        except (TypeError, ValueError) as exc:
+            return cls([LevelArrays.from_dict(lvl) for lvl in data])
+        except (TypeError, ValueError, KeyError) as exc:
             raise FanError(f"malformed face lattice: {exc}") from None
 
     def f_vector(self) -> tuple[int, ...]:
-        return tuple(len(lvl) for lvl in self.levels[1:])
+        return tuple(len(lvl) for lvl in self.arrays[1:])
+
+    def negated(self) -> FaceLattice:
+        """The face lattice of the fan with negated rays (the other convention)."""
+        return FaceLattice(
+            [LevelArrays(lvl.rays, lvl.basis, lvl.facets, -lvl.normals) for lvl in self.arrays]
+        )
+
+
+def _independent_rays(fan: Fan, rays: Sequence[int]) -> list[int]:
+    """Rays of a face that extend the lineality basis to a basis of the face's span."""
+    gens = list(fan.lineality)
+    chosen = []
+    for i in rays:
+        if lattice.rank([*gens, fan.rays[i]], fan.ambient_dim) > len(gens):
+            gens.append(fan.rays[i])
+            chosen.append(i)
+    return chosen

@@ -42,7 +42,7 @@ import flint
 from tropdeg import lattice
 from tropdeg.config import Configuration
 from tropdeg.errors import DimensionError, FanError
-from tropdeg.fan import Convention, Face, Fan
+from tropdeg.fan import Convention, Face, Fan, _independent_rays
 from tropdeg.lattice import IntMatrix
 
 
@@ -97,7 +97,7 @@ class _Problem:
 
     def embedding(self, face: Face) -> flint.fmpq_mat:
         """The (n+1+r) × (dim G + r) matrix B_G^T ⊕ I_r from z-coordinates to (w, s)."""
-        basis = _independent_generators(self.fan, face.rays)
+        basis = _face_basis(self.fan, face.rays)
         g, n1, r = len(basis), self.n1, self.r
         entries = []
         for row in range(n1 + r):
@@ -150,13 +150,21 @@ class _Problem:
         return best_j, point + direction * best
 
 
+def _face_basis(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
+    """:func:`_independent_generators`, memoised on the fan (it depends only on the face)."""
+    key = ("face basis", rays)
+    if key not in fan._cache:
+        fan._cache[key] = _independent_generators(fan, rays)
+    basis: IntMatrix = fan._cache[key]
+    return basis
+
+
 def _independent_generators(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
     """Lineality basis plus a maximal independent subset of the rays: a basis of span(G)."""
-    gens = list(fan.lineality)
-    for i in rays:
-        if lattice.rank([*gens, fan.rays[i]], fan.ambient_dim) > len(gens):
-            gens.append(fan.rays[i])
-    return tuple(gens)
+    return tuple(fan.lineality) + tuple(fan.rays[i] for i in _independent_rays(fan, rays))
+
+
+ENGINES = ("batched", "rational")
 
 
 def count(
@@ -164,11 +172,14 @@ def count(
     config: Configuration,
     xi: Sequence[int],
     progress: Callable[[int, int], None] | None = None,
+    engine: str = "batched",
 ) -> IntersectionCount:
     """Σ over (σ, T) of m_σ·|det A_σ[T]| for the translate ξ (min convention).
 
-    Raises NotGeneric if ξ is not generic enough (the caller should draw another), and
-    DimensionError if Φ is not injective on span(σ) × R^r for some maximal cone σ.
+    ``engine="batched"`` (:mod:`tropdeg.batched`: verified int64 arithmetic in numpy) falls
+    back to ``"rational"`` (python-flint rationals, this module) whenever it cannot certify a
+    step.  Raises NotGeneric if ξ is not generic enough (the caller should draw another), and
+    DimensionError if Φ is not injective on span(σ) × R^r for every maximal cone σ.
     """
     if fan.convention is not Convention.MIN:
         raise FanError("internal: stable intersection needs a fan in the min convention")
@@ -179,53 +190,136 @@ def count(
         )
     if len(xi) != config.N + 1:
         raise ValueError("xi must have one entry per distorted coordinate")
+    if engine == "batched":
+        from tropdeg import batched
+
+        try:
+            return _count_batched(fan, config, xi, progress)
+        except batched.NotGenericBatch as exc:
+            raise NotGeneric(str(exc)) from None
+        except batched.Unsupported:
+            pass
+    elif engine != "rational":
+        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
+    return _count_rational(fan, config, xi, progress)
+
+
+def _count_batched(
+    fan: Fan,
+    config: Configuration,
+    xi: Sequence[int],
+    progress: Callable[[int, int], None] | None,
+) -> IntersectionCount:
+    from tropdeg import batched
+
+    engine = batched.Engine(fan, config, xi)
+    problem = _Problem(fan, config, xi)
+    bottom = fan.face_lattice().face(0, 0)
+    emb = problem.embedding(bottom)
+    start, _ = _first_vertex(problem, problem.phi * emb, emb)
+    found = engine.run(start, progress)
+    if not found and not _some_cone_injective(problem, fan.face_lattice().levels[-1]):
+        raise _dimension_error(config)
+    return _terms(fan, xi, found)
+
+
+def _terms(
+    fan: Fan, xi: Sequence[int], found: Sequence[tuple[int, tuple[int, ...], int]]
+) -> IntersectionCount:
+    """The terms m_σ·|det A_σ[T]| from (cone, T, |det| in the face basis of σ).
+
+    The face basis spans a sublattice of span(σ) ∩ Z^n of some index q, and the determinant
+    in a lattice basis is |det| / q.
+    """
+    terms = []
+    index: dict[int, int] = {}
+    for idx, tied, det in sorted(found):
+        if idx not in index:
+            index[idx] = lattice.lattice_index(
+                _face_basis(fan, fan.maximal_cones[idx]), fan.ambient_dim
+            )
+        if det % index[idx]:
+            raise FanError("internal: determinant is not divisible by the lattice index")
+        terms.append(Term(idx, tied, fan.multiplicities[idx], det // index[idx]))
+    return IntersectionCount(tuple(int(x) for x in xi), tuple(terms))
+
+
+def _count_rational(
+    fan: Fan,
+    config: Configuration,
+    xi: Sequence[int],
+    progress: Callable[[int, int], None] | None,
+) -> IntersectionCount:
     problem = _Problem(fan, config, xi)
     levels = fan.face_lattice().levels
     total_faces = sum(len(lvl) for lvl in levels)
     done = 0
     below: list[list[_Point]] = []
+    injective_top = 0
     for j, level in enumerate(levels):
         current: list[list[_Point]] = []
         for face in level:
-            emb = problem.embedding(face)
-            a_face = problem.phi * emb
-            if a_face.rank() != emb.ncols():
-                raise DimensionError(
-                    "dim X_[u] is smaller than dim X + r (Φ is not injective on "
-                    f"span(σ) × R^{config.r} for a cone σ of trop(X)); "
-                    "remove dependent parameters or distort more coordinates"
-                )
-            if j == 0:
-                seeds = [_first_vertex(problem, a_face, emb)]
-                entering: list[_Point] = seeds
-            else:
-                entering = []
-                for facet, normal in zip(face.facets, face.normals, strict=True):
-                    for tied, point in below[facet]:
-                        step = _enter(problem, a_face, emb, tied, point, normal)
-                        if step is not None:
-                            entering.append(step)
-            current.append(_vertices_in_relint(problem, face, a_face, emb, entering, j == 0))
+            points: list[_Point] = []
+            if j == 0 or any(below[f] for f in face.facets):
+                emb = problem.embedding(face)
+                a_face = problem.phi * emb
+                # Φ not injective on span(G) × R^r: G contributes nothing of dimension k + 1,
+                # and neither do its cofaces (which contain span(G)).
+                if a_face.rank() == emb.ncols():
+                    points = _face_points(problem, face, a_face, emb, below, j == 0)
+                    injective_top += j == len(levels) - 1
+            current.append(points)
             done += 1
             if progress is not None:
                 progress(done, total_faces)
         below = current
-    terms = []
+    if injective_top == 0 and not _some_cone_injective(problem, levels[-1]):
+        raise _dimension_error(config)
+    found: list[tuple[int, tuple[int, ...], int]] = []
     for idx, points in enumerate(below):
-        if not points:
-            continue
-        mult = fan.multiplicities[idx]
-        emb = problem.embedding(levels[-1][idx])
-        a_face = problem.phi * emb
-        index = lattice.lattice_index(
-            _independent_generators(fan, fan.maximal_cones[idx]), fan.ambient_dim
-        )
-        for tied, _ in points:
-            det = abs(int(_submatrix(a_face, tied).det()))
-            if det % index:
-                raise FanError("internal: determinant is not divisible by the lattice index")
-            terms.append(Term(idx, tied, mult, det // index))
-    return IntersectionCount(tuple(int(x) for x in xi), tuple(terms))
+        if points:
+            a_face = problem.phi * problem.embedding(levels[-1][idx])
+            found.extend(
+                (idx, tied, abs(int(_submatrix(a_face, tied).det()))) for tied, _ in points
+            )
+    return _terms(fan, xi, found)
+
+
+def _dimension_error(config: Configuration) -> DimensionError:
+    return DimensionError(
+        "dim X_[u] is smaller than dim X + r: Φ(w, s)_(i,a) = w_i + <a, s> is not "
+        f"injective on span(σ) × R^{config.r} for any maximal cone σ of trop(X); "
+        "remove dependent parameters or distort more coordinates"
+    )
+
+
+def _face_points(
+    problem: _Problem,
+    face: Face,
+    a_face: flint.fmpq_mat,
+    emb: flint.fmpq_mat,
+    below: list[list[_Point]],
+    whole: bool,
+) -> list[_Point]:
+    """V(G): from a vertex of P (lineality face) or from the points of V(F) on the facets."""
+    if whole:
+        entering = [_first_vertex(problem, a_face, emb)]
+    else:
+        entering = []
+        for facet, normal in zip(face.facets, face.normals, strict=True):
+            for tied, point in below[facet]:
+                step = _enter(problem, a_face, emb, tied, point, normal)
+                if step is not None:
+                    entering.append(step)
+    return _vertices_in_relint(problem, face, a_face, emb, entering, whole)
+
+
+def _some_cone_injective(problem: _Problem, top: Sequence[Face]) -> bool:
+    for face in top:
+        emb = problem.embedding(face)
+        if (problem.phi * emb).rank() == emb.ncols():
+            return True
+    return False
 
 
 def _submatrix(a: flint.fmpq_mat, rows: Sequence[int]) -> flint.fmpq_mat:

@@ -36,9 +36,11 @@ would be wrong for a model contained in a coordinate hyperplane, and is not need
 a general L avoids the boundary of the image anyway.
 
 **Probabilistic.**  The count over F_p equals the count over C for all but finitely many p and
-for coefficients outside a proper closed subset; with p ≈ 2^31 a bad draw is unlikely but not
-excluded (it would lose solutions to the boundary, or leave a positive-dimensional system,
-which is detected).  Trust a count only when two seeds agree: :func:`section_degree_checked`.
+for coefficients outside a proper closed subset.  The default p = 65521 (:data:`DEFAULT_PRIME`,
+chosen for the speed of F4, see there) makes a bad draw unlikely but not negligible: it would
+lose solutions to the boundary or merge them (a lower count), or leave a positive-dimensional
+system (detected).  Trust a count only when independent runs agree:
+:func:`section_degree_checked` runs two seeds at two different primes.
 The model's ideal must be the (prime) ideal of X — a non-radical ideal would count
 multiplicities.
 """
@@ -57,15 +59,22 @@ from tropdeg.models import Model
 
 __all__ = [
     "DEFAULT_PRIME",
+    "SECOND_PRIME",
     "SectionResult",
     "section_count",
     "section_degree_checked",
     "section_script",
 ]
 
-DEFAULT_PRIME = 2147483629
-"""The largest prime below 2^31 - 18; Macaulay2 1.21's ZZ/p and its F4 accept it (and also
-2^31 - 1 and 4294967291; F4 and the default Buchberger agree on test systems for all three)."""
+DEFAULT_PRIME = 65521
+"""The largest prime below 2^16: the largest characteristic for which Macaulay2 1.21's F4 stays
+on its fast path.  ZZ/p and F4 also accept p near 2^31 (2147483629, 2^31 - 1, 4294967291, with
+the same Gröbner bases as Buchberger), but already for p = 65537 F4 is > 100× slower: E with
+``radial(2, 2)`` takes 3.9 s at p = 65521 and did not finish in 7 minutes at p = 2147483629."""
+
+SECOND_PRIME = 65519
+"""The next prime below :data:`DEFAULT_PRIME`; :func:`section_degree_checked` uses both, so a
+bad reduction of the model mod one prime cannot be confirmed by the second run."""
 
 _MARKER = "TROPDEG_SECTION"
 
@@ -277,21 +286,28 @@ def section_degree_checked(
     delta: int,
     seeds: tuple[int, ...] = (0, 1),
     *,
-    prime: int | None = None,
+    primes: tuple[int, ...] = (DEFAULT_PRIME, SECOND_PRIME),
     timeout: float | None = None,
 ) -> int:
     """deg X_[u] = raw count / δ, trusted only if the counts for all ``seeds`` agree.
 
-    ``delta`` is the degree of the generic fibre of (20) (:func:`tropdeg.torus.fibre_degree`).
-    Raises :class:`MethodError` if two seeds give different raw counts or δ does not divide
-    the common count.  Runs the seeds one after the other (each run gets ``timeout``).
+    ``delta`` is the degree of the generic fibre of (20) (:func:`tropdeg.torus.fibre_degree`;
+    δ = 1 whenever every distorted coordinate keeps its undistorted monomial, 0 ∈ u_i, as in
+    all radial configurations).  Run j uses ``seeds[j]`` and ``primes[j % len(primes)]``.
+    Raises :class:`MethodError` if two runs give different raw counts or δ does not divide
+    the common count.  Runs one after the other (each run gets ``timeout``).
     """
     if len(seeds) < 2 or len(set(seeds)) != len(seeds):
         raise MethodError(f"give at least two distinct seeds, got {seeds}")
-    results = [section_count(model, config, seed=s, prime=prime, timeout=timeout) for s in seeds]
-    counts = {res.seed: res.raw_count for res in results}
+    if not primes:
+        raise MethodError("give at least one prime")
+    results = [
+        section_count(model, config, seed=s, prime=primes[j % len(primes)], timeout=timeout)
+        for j, s in enumerate(seeds)
+    ]
+    counts = {(res.seed, res.prime): res.raw_count for res in results}
     if len(set(counts.values())) != 1:
-        shown = ", ".join(f"seed {s}: {c}" for s, c in counts.items())
+        shown = ", ".join(f"seed {s} mod {p}: {c}" for (s, p), c in counts.items())
         raise MethodError(
             f"section counts of model {model.name!r} disagree ({shown}); rerun with other seeds"
         )

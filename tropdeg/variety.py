@@ -64,14 +64,46 @@ def tropical_variety(spec: str | Path | Model, progress: Progress | None = None)
     return _from_record(model, fan_cache.read_fan(path))
 
 
+@dataclass(frozen=True)
+class FanDescription:
+    """What ``tropdeg fan`` prints: the Table 4 summary and provenance of a cached trop(X)."""
+
+    model: Model
+    summary: dict[str, Any]
+    provenance: dict[str, Any]
+    source: str
+
+
+def describe(spec: str | Path | Model, progress: Progress | None = None) -> FanDescription:
+    """The summary and provenance of trop(X), read from the cache header (fast)."""
+    model = resolve_model(spec)
+    if model.name == "P8" and not model.equations:
+        v = _whole_space(model)
+        return FanDescription(model, v.summary, v.provenance, v.source)
+    if model.name in BUILTIN_NAMES and model == builtin_model(model.name):
+        path = fan_cache.builtin_fan_path(model.name)
+        if not path.exists():
+            raise _missing_builtin(path)
+    else:
+        path = fan_cache.user_fan_path(model.ideal_hash())
+        if not path.exists():
+            _compute_user_fan(model, path, progress)
+    header = fan_cache.read_header(path)
+    return FanDescription(model, header.get("summary", {}), header["provenance"], str(path))
+
+
+def _missing_builtin(path: Path) -> CacheError:
+    return CacheError(
+        f"the shipped fan {path} is missing; reinstall tropdeg or regenerate it with "
+        "scripts/compute_fans.py"
+    )
+
+
 @cache
 def _load_builtin(name: str) -> TropicalVariety:
     path = fan_cache.builtin_fan_path(name)
     if not path.exists():
-        raise CacheError(
-            f"the shipped fan {path} is missing; reinstall tropdeg or regenerate it with "
-            "scripts/compute_fans.py"
-        )
+        raise _missing_builtin(path)
     return _from_record(builtin_model(name), fan_cache.read_fan(path))
 
 

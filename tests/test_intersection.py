@@ -1,0 +1,108 @@
+"""The stable intersection engines against each other and against brute force."""
+
+from __future__ import annotations
+
+import itertools
+import random
+from fractions import Fraction
+
+import pytest
+
+from tropdeg import lattice
+from tropdeg.config import parse_configuration, radial
+from tropdeg.intersection import count
+from tropdeg.models import MATRIX_VARIABLES
+from tropdeg.variety import tropical_variety
+
+
+def _xi(config, seed):
+    rng = random.Random(seed)
+    return [rng.randrange(2**31 - 1) for _ in range(config.N + 1)]
+
+
+def _solve(matrix, rhs):
+    """Exact solution of a square rational system by Gaussian elimination (no flint)."""
+    n = len(matrix)
+    aug = [[Fraction(x) for x in row] + [Fraction(b)] for row, b in zip(matrix, rhs, strict=True)]
+    for c in range(n):
+        pivot = next((r for r in range(c, n) if aug[r][c] != 0), None)
+        if pivot is None:
+            return None
+        aug[c], aug[pivot] = aug[pivot], aug[c]
+        for r in range(n):
+            if r != c and aug[r][c] != 0:
+                f = aug[r][c] / aug[c][c]
+                aug[r] = [a - f * b for a, b in zip(aug[r], aug[c], strict=True)]
+    return [aug[r][n] / aug[r][r] for r in range(n)]
+
+
+def _minimal_terms(monomials, w):
+    values = [sum(a * b for a, b in zip(m, w, strict=True)) for m in monomials]
+    low = min(values)
+    return frozenset(i for i, v in enumerate(values) if v == low)
+
+
+def brute_force(fan, config, xi, monomials):
+    """Σ m_σ |det A_σ[T]| over ALL (k+1)-subsets T for a hypersurface: the definition.
+
+    Shares nothing with tropdeg.intersection: a lattice basis of span σ by saturation, every
+    subset T, an exact solve, the tie condition, and relint σ tested as "the terms of the
+    polynomial that attain the minimum at w are those that attain it inside σ".
+    """
+    total = 0
+    for idx, cone in enumerate(fan.maximal_cones):
+        basis = lattice.saturation(fan.cone_generators(cone), fan.ambient_dim)
+        rows = [
+            tuple(b[i] for b in basis) + tuple(a)
+            for i, a in zip(config.coordinate_index, config.exponents, strict=True)
+        ]
+        size = len(rows[0])
+        for tie in itertools.combinations(range(len(rows)), size):
+            square = [rows[j] for j in tie]
+            det = lattice.determinant(square)
+            if det == 0:
+                continue
+            z = _solve(square, [xi[j] for j in tie])
+            values = [sum(Fraction(a) * b for a, b in zip(row, z, strict=True)) for row in rows]
+            if any(values[j] <= xi[j] for j in range(len(rows)) if j not in tie):
+                continue
+            w = [sum(z[c] * basis[c][i] for c in range(len(basis))) for i in range(fan.ambient_dim)]
+            inside = [sum(fan.rays[i][c] for i in cone) for c in range(fan.ambient_dim)]
+            if _minimal_terms(monomials, w) == _minimal_terms(monomials, inside):
+                total += fan.multiplicities[idx] * abs(det)
+    return total
+
+
+@pytest.mark.parametrize("config", [radial(0, 1), radial(1, 1, shared=True)], ids=["v", "u"])
+def test_brute_force_agrees_on_f(config):
+    variety = tropical_variety("F")
+    fan = variety.fan
+    monomials = [m for m, _ in variety.model.sympy_polys()[0].terms()]
+    xi = _xi(config, 3)
+    expected = brute_force(fan, config, xi, monomials)
+    assert count(fan, config, xi, engine="rational").total == expected
+    assert count(fan, config, xi, engine="batched").total == expected
+
+
+@pytest.mark.parametrize("name", ["E", "G", "Gp", "Gpp"])
+@pytest.mark.parametrize("config", [radial(0, 1), radial(1, 1)], ids=["v", "t2"])
+def test_batched_and_rational_engines_find_the_same_terms(name, config):
+    fan = tropical_variety(name).fan
+    xi = _xi(config, 5)
+    fast = count(fan, config, xi, engine="batched")
+    exact = count(fan, config, xi, engine="rational")
+    assert sorted(fast.terms, key=repr) == sorted(exact.terms, key=repr)
+
+
+def test_independent_translates_agree_but_terms_differ():
+    fan = tropical_variety("E").fan
+    config = radial(1, 1)
+    a, b = count(fan, config, _xi(config, 1)), count(fan, config, _xi(config, 2))
+    assert a.total == b.total == 76
+    assert a.terms != b.terms
+
+
+def test_no_distortion_on_the_whole_space():
+    fan = tropical_variety("P8").fan
+    config = parse_configuration({"sets": {}}, MATRIX_VARIABLES)
+    assert count(fan, config, _xi(config, 1)).total == 1
