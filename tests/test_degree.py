@@ -141,3 +141,28 @@ def test_cayley_variety_degree_is_its_normalized_volume():
             assert volume == expected
     # one parameter with initial segments: S_u has degree |u| = N - n
     assert tropdeg.degree("P8", U).degree == 6
+
+
+# The paper's misprints, settled by two independent methods: the tropical engine and the
+# finite-field count of a random linear section (Macaulay2, two seeds and two primes).
+ERRATA = [
+    ("Gp", V, 23),  # Table 1 prints 19 for G'_[v]
+    ("Gpp", V, 19),  # Table 1 prints 23 for G''_[v]
+    ("G", TABLE3, 475),  # Table 3 prints 245 for G
+    ("Gp", TABLE3, 245),  # Table 3 prints 475 for G'
+]
+
+
+@pytest.mark.macaulay2
+@pytest.mark.parametrize("name, config, expected", ERRATA)
+def test_errata_are_confirmed_by_two_methods(name, config, expected):
+    result = tropdeg.degree(name, config, method="all")
+    assert {p.method: p.degree for p in result.parts} == {"tropical": expected, "section": expected}
+
+
+@pytest.mark.macaulay2
+def test_method_all_on_a_conic_divides_by_delta(user_cache):
+    conic = tropdeg.models.model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
+    config = parse_configuration({"sets": {"x1": [[1]]}}, conic.variables)
+    result = tropdeg.degree(conic, config, method="all")
+    assert result.degree == 1 and result.delta == 2

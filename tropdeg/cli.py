@@ -18,7 +18,7 @@ from typing import Any
 from tropdeg import __version__
 from tropdeg.cache import atomic_write_bytes
 from tropdeg.config import load_configuration, radial
-from tropdeg.degree import METHODS, degree
+from tropdeg.degree import METHODS, DegreeResult, degree
 from tropdeg.errors import TropdegError
 from tropdeg.variety import describe, resolve_model, tropical_variety
 
@@ -31,6 +31,7 @@ EPILOG_DEGREE = """examples:
   tropdeg degree --model E --u examples/table1_u.json
   tropdeg degree --model G --u examples/table3.json --json
   tropdeg degree --model F                  # no distortion: deg X
+  tropdeg degree --model Gp --u examples/table1_v.json --method all
   tropdeg degree --model my_model.json --u config.json --certificate cert.json
 """
 
@@ -213,12 +214,21 @@ def cmd_degree(args: argparse.Namespace) -> int:
         f"degree      {result.degree}",
         f"Prop. 3.1   {bound}",
         f"delta       {result.delta} (degree of X x (C*)^r -> X_[u]; raw count {result.raw})",
-        f"method      {result.method}: stable intersection, "
-        f"{len(result.counts)} independent translates agree",
+        f"method      {_describe_method(result)}",
         f"time        {result.seconds:.3f} s",
     ]
+    for part in result.parts:
+        lines.append(f"  {part.method:<9} degree {part.degree} in {part.seconds:.3f} s")
     _emit(args, data, lines)
     return 0
+
+
+def _describe_method(result: DegreeResult) -> str:
+    if result.method == "tropical":
+        return f"tropical: stable intersection, {len(result.counts)} independent translates agree"
+    if result.method == "section":
+        return "section: random linear section over two finite fields (Macaulay2), counts agree"
+    return f"all: {', '.join(p.method for p in result.parts)} agree"
 
 
 def _say(msg: str) -> None:

@@ -24,7 +24,7 @@ from tropdeg.models import Model
 from tropdeg.torus import fibre_degree
 from tropdeg.variety import TropicalVariety, tropical_variety
 
-METHODS = ("tropical",)
+METHODS = ("tropical", "section", "all")
 
 # ξ is drawn uniformly from [0, XI_RANGE) (the int64 engine needs ξ < 2^31); an exact tie,
 # of probability about 1/XI_RANGE per comparison, is detected and ξ is drawn again.
@@ -46,6 +46,8 @@ class DegreeResult:
     method: str
     seconds: float
     counts: tuple[IntersectionCount, ...] = field(repr=False)
+    # For method "all": each method's own result, in the order they ran.
+    parts: tuple[DegreeResult, ...] = field(default=(), repr=False)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -60,6 +62,20 @@ class DegreeResult:
             "bound_attained": None if self.bound is None else self.bound == self.degree,
             "method": self.method,
             "seconds": round(self.seconds, 4),
+            **(
+                {
+                    "methods": {
+                        p.method: {
+                            "degree": p.degree,
+                            "raw_count": p.raw,
+                            "seconds": round(p.seconds, 4),
+                        }
+                        for p in self.parts
+                    }
+                }
+                if self.parts
+                else {}
+            ),
         }
 
     def certificate(self) -> dict[str, Any]:
@@ -97,8 +113,13 @@ def degree(
     """deg X_[u] for a model (built-in name, user-file path or Model) and a configuration.
 
     ``config`` may be a Configuration, a dict in the JSON file format, or None (no
-    distortion, so the result is deg X).  Each seed gives an independent generic ξ; all
-    counts must agree.
+    distortion, so the result is deg X).  Methods:
+
+    * ``"tropical"`` — stable intersection (Theorem 4.4); each seed gives an independent
+      generic ξ, and all counts must agree;
+    * ``"section"`` — count the points of a random linear section over a finite field with
+      Macaulay2 (:mod:`tropdeg.section`), for two seeds and primes;
+    * ``"all"`` — every method; raises MethodError if any two disagree.
     """
     if method not in METHODS:
         raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
@@ -106,6 +127,43 @@ def degree(
     variety = tropical_variety(model)
     cfg = _as_configuration(config, variety)
     delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
+    if method == "all":
+        parts = (
+            _tropical(variety, cfg, delta, seeds, progress, start),
+            _section(variety, cfg, delta, seeds, time.perf_counter()),
+        )
+        degrees = {p.method: p.degree for p in parts}
+        if len(set(degrees.values())) != 1:
+            shown = ", ".join(f"{m} {d}" for m, d in degrees.items())
+            raise MethodError(f"the methods disagree ({shown}); please report this input")
+        first = parts[0]
+        return DegreeResult(
+            first.model,
+            first.dim,
+            first.ambient,
+            first.degree,
+            delta,
+            first.raw,
+            first.bound,
+            "all",
+            time.perf_counter() - start,
+            first.counts,
+            parts,
+        )
+    if method == "section":
+        return _section(variety, cfg, delta, seeds, start)
+    return _tropical(variety, cfg, delta, seeds, progress, start)
+
+
+def _tropical(
+    variety: TropicalVariety,
+    cfg: Configuration,
+    delta: int,
+    seeds: tuple[int, ...],
+    progress: Callable[[int, int], None] | None,
+    start: float,
+) -> DegreeResult:
+    """Stable intersection for each seed's ξ; all counts must agree."""
     counts = tuple(_count_with_seed(variety, cfg, seed, progress) for seed in seeds)
     totals = {c.total for c in counts}
     if len(totals) != 1:
@@ -124,9 +182,35 @@ def degree(
         delta=delta,
         raw=raw,
         bound=proposition_3_1_bound(variety, cfg),
-        method=method,
+        method="tropical",
         seconds=time.perf_counter() - start,
         counts=counts,
+    )
+
+
+def _section(
+    variety: TropicalVariety,
+    cfg: Configuration,
+    delta: int,
+    seeds: tuple[int, ...],
+    start: float,
+) -> DegreeResult:
+    """Finite-field point count of a random linear section (Macaulay2), two seeds."""
+    from tropdeg.section import section_degree_checked
+
+    section_seeds = seeds if len(seeds) >= 2 else (seeds[0], seeds[0] + 1)
+    degree = section_degree_checked(variety.model, cfg, delta, section_seeds)
+    return DegreeResult(
+        model=variety.model.name,
+        dim=variety.fan.dim - 1 + cfg.r,
+        ambient=cfg.N,
+        degree=degree,
+        delta=delta,
+        raw=degree * delta,
+        bound=proposition_3_1_bound(variety, cfg),
+        method="section",
+        seconds=time.perf_counter() - start,
+        counts=(),
     )
 
 
