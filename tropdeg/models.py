@@ -202,7 +202,10 @@ def model_from_equations(
         if poly.total_degree() == 0:
             raise ModelError(f"model {name!r}: equation {eq!r} is a nonzero constant")
         if not poly.is_homogeneous:
-            raise ModelError(f"model {name!r}: equation {eq!r} is not homogeneous")
+            raise ModelError(
+                f"model {name!r}: equation {eq!r} is not homogeneous; give homogeneous "
+                "equations of a projective variety (homogenize with a new variable)"
+            )
         stored.append(str(poly.as_expr()))
     for key, val in (("dim", dim), ("degree", degree)):
         if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 0):

@@ -147,10 +147,6 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
     polys = model.sympy_polys()
     if not polys:
         raise ModelError(f"model {model.name!r} has no equations; use the model P8 for P^n")
-    n = len(model.variables)
-    ideal = gfan.to_gfan_polys(model.equations, model.variables)
-    say = progress or (lambda _msg: None)
-    runs = []
     checks: dict[str, str] = {}
     if len(polys) == 1:
         factors = sympy.factor_list(polys[0].as_expr())[1]
@@ -160,10 +156,17 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
                 f"({len(factors)} distinct factors); give one irreducible factor per model"
             )
         checks["prime"] = "irreducible over Q (sympy factor_list)"
+    else:
+        checks["prime"] = "not checked: gfan cannot decide primeness; check it in Macaulay2"
+    gfan.find_gfan()  # a missing gfan is reported before any work starts
+    n = len(model.variables)
+    ideal = gfan.to_gfan_polys(model.equations, model.variables)
+    say = progress or (lambda _msg: None)
+    runs = []
+    if len(polys) == 1:
         say("gfan _tropicalhypersurface ...")
         runs.append(gfan.tropical_hypersurface(n, ideal))
     else:
-        checks["prime"] = "not checked: gfan cannot decide primeness; check it in Macaulay2"
         say("gfan _tropicalstartingcone ... (this can take long for large ideals)")
         start = gfan.run_timed(["_tropicalstartingcone"], f"{gfan.gfan_ring(n)}\n{ideal}\n")
         runs.append(start)
