@@ -240,3 +240,14 @@ def test_puiseux_point_of_F_and_weight():
     w = gfan_weight(v)
     assert min(w) == 1
     assert [a - b for a, b in itertools.pairwise(w)] == [b - a for a, b in itertools.pairwise(v)]
+
+
+def test_stored_equations_match_their_derivation():
+    """tropdeg/data/models.json is what scripts/derive_models.py derives from the formulas."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "derive_models.py"
+    done = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr

@@ -27,15 +27,17 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from tokenize import TokenError
-from typing import Any
-
-import sympy
+from typing import TYPE_CHECKING, Any
 
 from tropdeg.errors import ModelError
+
+if TYPE_CHECKING:
+    import sympy
 
 __all__ = [
     "BUILTIN_NAMES",
@@ -80,6 +82,8 @@ class Model:
 
     def symbols(self) -> tuple[sympy.Symbol, ...]:
         """The variables as sympy symbols."""
+        import sympy
+
         return tuple(sympy.Symbol(v) for v in self.variables)
 
     def sympy_polys(self) -> tuple[sympy.Poly, ...]:
@@ -122,6 +126,8 @@ class Model:
 
 def _to_poly(text: str, variables: tuple[str, ...], gens: tuple[sympy.Symbol, ...]) -> sympy.Poly:
     """Parse one equation string into a sympy Poly over QQ, raising one-line ModelErrors."""
+    import sympy
+
     if not isinstance(text, str) or not text.strip():
         raise ModelError(f"equation {text!r} is not a nonempty string")
     if not _ALLOWED.fullmatch(text):
@@ -193,6 +199,8 @@ def model_from_equations(
     if not isinstance(equations, list | tuple):
         raise ModelError(f"model {name!r}: 'equations' must be a list of strings")
     vars_t = tuple(variables)
+    import sympy
+
     gens = tuple(sympy.Symbol(v) for v in vars_t)
     stored = []
     for eq in equations:
@@ -256,99 +264,32 @@ def _model_from_dict(data: Any, where: str) -> Model:
 # --------------------------------------------------------------------------- built-ins
 
 
-def _matrix() -> sympy.Matrix:
-    return sympy.Matrix(3, 3, [sympy.Symbol(v) for v in MATRIX_VARIABLES])
+def _data(name: str) -> Any:
+    return json.loads((Path(__file__).parent / "data" / name).read_text(encoding="utf-8"))
 
 
-def _model_F() -> Model:
-    return model_from_equations(
-        "F",
-        MATRIX_VARIABLES,
-        [str(_matrix().det())],
-        dim=7,
-        degree=3,
-        description="Fundamental matrices: the determinantal cubic hypersurface (Example 1.1).",
-        provenance={"source": "paper, Example 1.1", "formula": "det(x)"},
+def _stored(name: str, entry: dict[str, Any]) -> Model:
+    """A built-in model from its data file (checked against its derivation in the tests)."""
+    return Model(
+        name=name,
+        variables=MATRIX_VARIABLES,
+        equations=tuple(entry["equations"]),
+        dim=entry["dim"],
+        degree=entry["degree"],
+        description=entry["description"],
+        provenance=entry["provenance"],
     )
 
 
-def _model_E() -> Model:
-    x = _matrix()
-    m = 2 * x * x.T * x - (x * x.T).trace() * x
-    eqs = [str(x.det())] + [str(sympy.expand(e)) for e in m]
-    return model_from_equations(
-        "E",
-        MATRIX_VARIABLES,
-        eqs,
-        dim=5,
-        degree=10,
-        description="Essential matrices: det(x) and the nine Demazure cubics (Example 2.2).",
-        provenance={
-            "source": "paper, Example 2.2",
-            "formula": "det(x), entries of 2 x x^T x - trace(x x^T) x",
-        },
-    )
+def _from_formulas(name: str) -> Model:
+    """F, E, G', G'' from ``data/models.json`` (written by ``scripts/derive_models.py``)."""
+    return _stored(name, _data("models.json")["models"][name])
 
 
 def _model_G() -> Model:
-    text = (Path(__file__).parent / "data" / "G.json").read_text(encoding="utf-8")
-    return _model_from_dict(json.loads(text), "tropdeg/data/G.json")
-
-
-def _gp_matrix() -> sympy.Matrix:
-    s = {v: sympy.Symbol(v) for v in MATRIX_VARIABLES}
-    x11, x12, x13, x21, x22, x23, x31, x32, x33 = (s[v] for v in MATRIX_VARIABLES)
-    return sympy.Matrix(
-        [
-            [x11, x12, x13, x21 * x31 + x22 * x32 + x23 * x33],
-            [x21, x22, x23, -x11 * x31 - x12 * x32 - x13 * x33],
-            [x31, x32, x33, 0],
-        ]
-    )
-
-
-def _maximal_minors() -> list[str]:
-    m = _gp_matrix()
-    out = []
-    for drop in range(4):
-        cols = [c for c in range(4) if c != drop]
-        out.append(str(sympy.expand(m[:, cols].det())))
-    return out
-
-
-def _model_Gp() -> Model:
-    return model_from_equations(
-        "Gp",
-        MATRIX_VARIABLES,
-        _maximal_minors(),
-        dim=6,
-        degree=9,
-        description=(
-            "G': essential matrices plus one unknown focal length (Example 2.4): the four "
-            "maximal minors of the matrix (13); closure of {x : diag(f,f,1) x in E}."
-        ),
-        provenance={
-            "source": "paper, Example 2.4, matrix (13)",
-            "verified": "Macaulay2 1.21 (scripts/derive_G.m2): prime, dim 6, degree 9, equal to "
-            "the elimination ideal of {x : diag(f,f,1) x in E}",
-        },
-    )
-
-
-def _transpose_equation(eq: str) -> str:
-    return re.sub(r"x([123])([123])", r"x\2\1", eq)
-
-
-def _model_Gpp() -> Model:
-    return model_from_equations(
-        "Gpp",
-        MATRIX_VARIABLES,
-        [_transpose_equation(e) for e in _maximal_minors()],
-        dim=6,
-        degree=9,
-        description="G'': the transpose of G' (x_ij -> x_ji); closure of {x : x diag(f,f,1) in E}.",
-        provenance={"source": "paper, Table 1 / Section 5: transpose of G'"},
-    )
+    """G from ``data/G.json`` (the elimination in ``scripts/derive_G.py``)."""
+    data = _data("G.json")
+    return _stored("G", data)
 
 
 def _model_P8() -> Model:
@@ -363,12 +304,12 @@ def _model_P8() -> Model:
     )
 
 
-_BUILDERS = {
-    "F": _model_F,
-    "E": _model_E,
+_BUILDERS: dict[str, Callable[[], Model]] = {
+    "F": lambda: _from_formulas("F"),
+    "E": lambda: _from_formulas("E"),
     "G": _model_G,
-    "Gp": _model_Gp,
-    "Gpp": _model_Gpp,
+    "Gp": lambda: _from_formulas("Gp"),
+    "Gpp": lambda: _from_formulas("Gpp"),
     "P8": _model_P8,
 }
 

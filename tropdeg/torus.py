@@ -20,8 +20,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
-import sympy
-
 from tropdeg import lattice
 from tropdeg.config import Configuration
 from tropdeg.errors import DimensionError
@@ -31,6 +29,8 @@ from tropdeg.models import Model
 
 def stabilizer_of_model(model: Model) -> IntMatrix:
     """The lattice M of Stab(X) = Hom(Z^{n+1}/M, C*), from sympy's reduced grevlex basis."""
+    import sympy
+
     polys = model.sympy_polys()
     n = len(model.variables)
     if not polys:

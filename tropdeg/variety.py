@@ -20,8 +20,6 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-import sympy
-
 from tropdeg import cache as fan_cache
 from tropdeg.errors import CacheError, ModelError
 from tropdeg.fan import Convention, Fan
@@ -147,6 +145,8 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
     polys = model.sympy_polys()
     if not polys:
         raise ModelError(f"model {model.name!r} has no equations; use the model P8 for P^n")
+    import sympy
+
     checks: dict[str, str] = {}
     if len(polys) == 1:
         factors = sympy.factor_list(polys[0].as_expr())[1]
