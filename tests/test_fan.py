@@ -114,3 +114,39 @@ def test_impure_fan_is_rejected():
 def test_malformed_gfan_text(text, message):
     with pytest.raises(FanError, match=message):
         Fan.from_gfan_text(text)
+
+
+def _only_orbits(text: str) -> str:
+    """gfan --symmetry output without the full CONES / MAXIMAL_CONES / MULTIPLICITIES lists."""
+    import re
+
+    out, skip = [], False
+    for line in text.splitlines():
+        head = line.split("#", 1)[0].strip()
+        if re.fullmatch(r"[A-Z_]+", head or "-"):
+            skip = head in ("CONES", "MAXIMAL_CONES", "MULTIPLICITIES")
+            if skip:
+                continue
+        if not skip:
+            out.append(line)
+    return "\n".join(out)
+
+
+@pytest.mark.gfan
+def test_symmetry_orbits_expand_to_the_full_fan():
+    """gfan's orbit representatives, expanded by its symmetry generators, give every cone."""
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "compute_fans.py"
+    spec = importlib.util.spec_from_file_location("compute_fans", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    text, _, _ = module.compute_one("Gp", 300)
+    full = Fan.from_gfan_text(text)
+    orbits = Fan.from_gfan_text(_only_orbits(text))
+    assert "MAXIMAL_CONES_ORBITS" in text
+    assert dict(zip(orbits.maximal_cones, orbits.multiplicities, strict=True)) == dict(
+        zip(full.maximal_cones, full.multiplicities, strict=True)
+    )
+    assert full == read_fan(builtin_fan_path("Gp")).fan

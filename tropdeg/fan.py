@@ -18,10 +18,11 @@ from __future__ import annotations
 import enum
 import re
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import combinations
+from math import gcd
 from typing import Any
 
 import numpy as np
@@ -313,7 +314,10 @@ class Fan:
         """Parse a fan in gfan's / polymake's text format (``_application fan``).
 
         Reads AMBIENT_DIM, RAYS, LINEALITY_SPACE, MAXIMAL_CONES and MULTIPLICITIES (all
-        multiplicities are 1 when the section is absent).  gfan's tropical varieties are in
+        multiplicities are 1 when the section is absent).  Output of gfan's ``--symmetry``
+        mode that lists only orbit representatives (MAXIMAL_CONES_ORBITS and
+        MULTIPLICITIES_ORBITS with SYMMETRY_GENERATORS) is expanded by the group the
+        generators span, acting by permuting coordinates.  gfan's tropical varieties are in
         the max convention, which is the default here.
         """
         sections = _gfan_sections(text)
@@ -321,11 +325,14 @@ class Fan:
             ambient = int(sections["AMBIENT_DIM"][0])
             rays = [_int_row(line) for line in sections.get("RAYS", [])]
             lin = [_int_row(line) for line in sections.get("LINEALITY_SPACE", [])]
-            cones = [_index_set(line) for line in sections["MAXIMAL_CONES"]]
-            if "MULTIPLICITIES" in sections:
-                mults = [int(line.split()[0]) for line in sections["MULTIPLICITIES"]]
+            if "MAXIMAL_CONES" in sections or "MAXIMAL_CONES_ORBITS" not in sections:
+                cones = [_index_set(line) for line in sections["MAXIMAL_CONES"]]
+                mults = _multiplicities(sections.get("MULTIPLICITIES"), len(cones))
             else:
-                mults = [1] * len(cones)
+                reps = [_index_set(line) for line in sections["MAXIMAL_CONES_ORBITS"]]
+                rep_mults = _multiplicities(sections.get("MULTIPLICITIES_ORBITS"), len(reps))
+                generators = [_int_row(line) for line in sections.get("SYMMETRY_GENERATORS", [])]
+                cones, mults = _expand_orbits(ambient, rays, lin, reps, rep_mults, generators)
         except (KeyError, IndexError, ValueError) as exc:
             raise FanError(f"cannot parse gfan fan text: missing or malformed {exc}") from None
         return cls.create(ambient, rays, lin, cones, mults, convention)
@@ -381,6 +388,105 @@ def _gfan_sections(text: str) -> dict[str, list[str]]:
         elif current is not None and not line.startswith("_"):
             current.append(line)
     return sections
+
+
+def _multiplicities(lines: list[str] | None, count: int) -> list[int]:
+    if lines is None:
+        return [1] * count
+    mults = [int(line.split()[0]) for line in lines]
+    if len(mults) != count:
+        raise ValueError(f"MULTIPLICITIES ({len(mults)} for {count} cones)")
+    return mults
+
+
+def _expand_orbits(
+    ambient: int,
+    rays: list[list[int]],
+    lineality: list[list[int]],
+    reps: list[list[int]],
+    rep_mults: list[int],
+    generators: list[list[int]],
+) -> tuple[list[list[int]], list[int]]:
+    """All maximal cones from orbit representatives under a group of coordinate permutations.
+
+    A permuted ray is matched with a listed ray modulo the lineality space: both are reduced
+    to the primitive integer vector of their projection onto the orthogonal complement of the
+    lineality space.
+    """
+    for g in generators:
+        if sorted(g) != list(range(ambient)):
+            raise ValueError(f"SYMMETRY_GENERATORS ({g} is not a permutation)")
+    group = {tuple(range(ambient))}
+    frontier = list(group)
+    while frontier:
+        nxt = []
+        for h in frontier:
+            for g in generators:
+                gh = tuple(g[h[i]] for i in range(ambient))
+                if gh not in group:
+                    group.add(gh)
+                    nxt.append(gh)
+        frontier = nxt
+    reduce = _reducer(ambient, lineality)
+    index = {reduce(r): i for i, r in enumerate(rays)}
+    seen: dict[tuple[int, ...], int] = {}
+    for rep, mult in zip(reps, rep_mults, strict=True):
+        for g in group:
+            image = []
+            for i in rep:
+                moved = [0] * ambient
+                for c in range(ambient):
+                    moved[g[c]] = rays[i][c]
+                key = reduce(moved)
+                if key not in index:
+                    raise ValueError(f"RAYS (the image of ray {i} under {list(g)} is not a ray)")
+                image.append(index[key])
+            seen.setdefault(tuple(sorted(image)), mult)
+    return [list(c) for c in seen], list(seen.values())
+
+
+def _reducer(ambient: int, lineality: list[list[int]]) -> Callable[[Sequence[int]], IntVector]:
+    """v ↦ primitive integer multiple of v's projection orthogonal to the lineality space."""
+    from fractions import Fraction
+
+    basis = lattice.saturation(lineality, ambient) if lineality else ()
+    gram = [[Fraction(_dot(a, b)) for b in basis] for a in basis]
+    inverse = _inverse(gram)
+
+    def reduce(v: Sequence[int]) -> IntVector:
+        if not basis:
+            return lattice.primitive(v)
+        coeffs = [
+            sum(inverse[i][j] * _dot(basis[j], v) for j in range(len(basis)))
+            for i in range(len(basis))
+        ]
+        proj = [
+            Fraction(v[c]) - sum(coeffs[i] * basis[i][c] for i in range(len(basis)))
+            for c in range(ambient)
+        ]
+        denominator = 1
+        for x in proj:
+            denominator = denominator * x.denominator // gcd(denominator, x.denominator)
+        return lattice.primitive([int(x * denominator) for x in proj])
+
+    return reduce
+
+
+def _inverse(matrix: list[list[Any]]) -> list[list[Any]]:
+    """Inverse of a small invertible rational matrix (Gauss–Jordan over Fractions)."""
+    from fractions import Fraction
+
+    n = len(matrix)
+    aug = [list(row) + [Fraction(int(i == j)) for j in range(n)] for i, row in enumerate(matrix)]
+    for c in range(n):
+        pivot = next(r for r in range(c, n) if aug[r][c] != 0)
+        aug[c], aug[pivot] = aug[pivot], aug[c]
+        aug[c] = [x / aug[c][c] for x in aug[c]]
+        for r in range(n):
+            if r != c and aug[r][c] != 0:
+                f = aug[r][c]
+                aug[r] = [a - f * b for a, b in zip(aug[r], aug[c], strict=True)]
+    return [row[n:] for row in aug]
 
 
 def _int_row(line: str) -> list[int]:
