@@ -12,8 +12,11 @@ from tropdeg.errors import CacheError, ModelError, ToolError
 from tropdeg.fan import Convention
 from tropdeg.variety import describe, tropical_variety
 
-CUBIC = {"name": "twisted cubic", "variables": ["a", "b", "c", "d"],
-         "equations": ["b^2 - a*c", "b*c - a*d", "c^2 - b*d"]}
+CUBIC = {
+    "name": "twisted cubic",
+    "variables": ["a", "b", "c", "d"],
+    "equations": ["b^2 - a*c", "b*c - a*d", "c^2 - b*d"],
+}
 CONIC = {"name": "conic", "variables": ["x", "y", "z"], "equations": ["x^2 + y^2 - z^2"]}
 
 
@@ -85,8 +88,10 @@ def test_missing_gfan_is_a_one_line_error(tmp_path, user_cache, monkeypatch, cap
     [
         ({"name": "bad", "variables": ["a", "b"], "equations": ["a^2 - b"]}, "not homogeneous"),
         ({"name": "bad", "variables": ["a", "b"], "equations": ["a^2 - c^2"]}, "c"),
-        ({"name": "two lines", "variables": ["a", "b", "c"], "equations": ["a*b"]},
-         "not irreducible"),
+        (
+            {"name": "two lines", "variables": ["a", "b", "c"], "equations": ["a*b"]},
+            "not irreducible",
+        ),
     ],
 )
 def test_bad_user_models_change_nothing(tmp_path, user_cache, capsys, data, fragment):

@@ -431,15 +431,15 @@ def _expand_orbits(
     index = {reduce(r): i for i, r in enumerate(rays)}
     seen: dict[tuple[int, ...], int] = {}
     for rep, mult in zip(reps, rep_mults, strict=True):
-        for g in group:
+        for perm in group:
             image = []
             for i in rep:
                 moved = [0] * ambient
                 for c in range(ambient):
-                    moved[g[c]] = rays[i][c]
+                    moved[perm[c]] = rays[i][c]
                 key = reduce(moved)
                 if key not in index:
-                    raise ValueError(f"RAYS (the image of ray {i} under {list(g)} is not a ray)")
+                    raise ValueError(f"RAYS (the image of ray {i} under {list(perm)} is not a ray)")
                 image.append(index[key])
             seen.setdefault(tuple(sorted(image)), mult)
     return [list(c) for c in seen], list(seen.values())
