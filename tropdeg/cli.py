@@ -226,6 +226,8 @@ def cmd_degree(args: argparse.Namespace) -> int:
 def _describe_method(result: DegreeResult) -> str:
     if result.method == "tropical":
         return f"tropical: stable intersection, {len(result.counts)} independent translates agree"
+    if result.method == "chow":
+        return "chow: Theorem 3.2, u · Chow point of in_{-u}(X)"
     if result.method == "section":
         return "section: random linear section over two finite fields (Macaulay2), counts agree"
     return f"all: {', '.join(p.method for p in result.parts)} agree"

@@ -24,7 +24,7 @@ from tropdeg.models import Model
 from tropdeg.torus import fibre_degree
 from tropdeg.variety import TropicalVariety, tropical_variety
 
-METHODS = ("tropical", "section", "all")
+METHODS = ("tropical", "chow", "section", "all")
 
 # ξ is drawn uniformly from [0, XI_RANGE) (the int64 engine needs ξ < 2^31); an exact tie,
 # of probability about 1/XI_RANGE per comparison, is detected and ξ is drawn again.
@@ -117,6 +117,8 @@ def degree(
 
     * ``"tropical"`` — stable intersection (Theorem 4.4); each seed gives an independent
       generic ξ, and all counts must agree;
+    * ``"chow"`` — Theorem 3.2 for one parameter with initial segments: u · Chow point of
+      in_{−u}(X), from a Gröbner basis (:mod:`tropdeg.chow`);
     * ``"section"`` — count the points of a random linear section over a finite field with
       Macaulay2 (:mod:`tropdeg.section`), for two seeds and primes;
     * ``"all"`` — every method; raises MethodError if any two disagree.
@@ -128,10 +130,10 @@ def degree(
     cfg = _as_configuration(config, variety)
     delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
     if method == "all":
-        parts = (
-            _tropical(variety, cfg, delta, seeds, progress, start),
-            _section(variety, cfg, delta, seeds, time.perf_counter()),
-        )
+        parts = [_tropical(variety, cfg, delta, seeds, progress, start)]
+        if cfg.is_one_parameter_initial_segments():
+            parts.append(_chow(variety, cfg, delta, time.perf_counter()))
+        parts.append(_section(variety, cfg, delta, seeds, time.perf_counter()))
         degrees = {p.method: p.degree for p in parts}
         if len(set(degrees.values())) != 1:
             shown = ", ".join(f"{m} {d}" for m, d in degrees.items())
@@ -148,10 +150,12 @@ def degree(
             "all",
             time.perf_counter() - start,
             first.counts,
-            parts,
+            tuple(parts),
         )
     if method == "section":
         return _section(variety, cfg, delta, seeds, start)
+    if method == "chow":
+        return _chow(variety, cfg, delta, start)
     return _tropical(variety, cfg, delta, seeds, progress, start)
 
 
@@ -185,6 +189,25 @@ def _tropical(
         method="tropical",
         seconds=time.perf_counter() - start,
         counts=counts,
+    )
+
+
+def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float) -> DegreeResult:
+    """Theorem 3.2 (one parameter, initial segments): u · (Chow point of in_{−u}(X))."""
+    from tropdeg.chow import chow_degree
+
+    result = chow_degree(variety.model, cfg)
+    return DegreeResult(
+        model=variety.model.name,
+        dim=variety.fan.dim - 1 + cfg.r,
+        ambient=cfg.N,
+        degree=result.degree,
+        delta=delta,
+        raw=result.degree * delta,
+        bound=proposition_3_1_bound(variety, cfg),
+        method="chow",
+        seconds=time.perf_counter() - start,
+        counts=(),
     )
 
 

@@ -1,0 +1,81 @@
+"""Theorem 3.2 and Example 3.4 (tropdeg.chow), against the paper and the tropical engine."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+import tropdeg
+from tropdeg.chow import chow_degree, chow_point, hypersurface_degree, saturate, top_components
+from tropdeg.config import parse_configuration, radial
+from tropdeg.errors import MethodError
+from tropdeg.models import MATRIX_VARIABLES, builtin_model
+
+U = radial(1, 1, shared=True)
+V = radial(0, 1)
+TABLE_1 = [
+    ("F", U, 16),
+    ("E", U, 52),
+    ("G", U, 68),
+    ("Gp", U, 42),
+    ("F", V, 8),
+    ("E", V, 26),
+    ("G", V, 37),
+    ("Gp", V, 23),
+    ("Gpp", V, 19),  # Errata: Table 1 prints 19 and 23 (README)
+]
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize("name, config, expected", TABLE_1)
+def test_table_1_by_theorem_3_2(name, config, expected):
+    assert chow_degree(builtin_model(name), config).degree == expected
+
+
+@pytest.mark.gfan
+def test_chow_point_sums_to_degree_times_dimension_plus_one():
+    """Σ_j v_j = deg(X)·(dim X + 1) for the Chow point v of any initial ideal of X."""
+    for name, dim, deg in (("E", 5, 10), ("G", 6, 15), ("Gp", 6, 9)):
+        assert sum(chow_degree(builtin_model(name), U).chow_point) == deg * (dim + 1)
+
+
+def test_monomial_ideal_toolkit():
+    # M = <x0^2, x0 x1> in k[x0, x1, x2]: top component V(x0) with multiplicity 2
+    gens = [(2, 0, 0), (1, 1, 0)]
+    assert top_components(gens, 3) == {(0,): 1}
+    assert saturate(gens, 1) == ((1, 0, 0),)
+    assert chow_point([(2, 0, 0)], 3) == (0, 2, 2)
+    assert top_components([(3, 0, 0)], 3) == {(0,): 3}
+
+
+def test_example_3_4_for_the_determinant():
+    # deg F_[u] = 3|u| - Psi(u); Psi(u) = min over the six permutation terms
+    assert hypersurface_degree(builtin_model("F"), (0, 0, 1, 0, 0, 1, 1, 1, 2)) == 16
+
+
+def test_non_initial_segments_are_refused_with_a_pointer():
+    with pytest.raises(MethodError, match="--method tropical"):
+        chow_degree(builtin_model("F"), radial(1, 1))
+    config = parse_configuration({"sets": {"x13": [[0], [2]]}}, MATRIX_VARIABLES)
+    with pytest.raises(MethodError, match="initial segments"):
+        tropdeg.degree("F", config, method="chow")
+
+
+def _random_u(rng: random.Random) -> list[int]:
+    u = [rng.choice((0, 0, 0, 1, 1, 2, 3)) for _ in range(9)]
+    if not any(u):
+        u[rng.randrange(9)] = 1
+    return u
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize("name", ["F", "E", "G", "Gp", "Gpp"])
+def test_chow_and_tropical_agree_on_random_configurations(name):
+    """20 seeded random one-parameter configurations per model (generated, not listed)."""
+    rng = random.Random(f"chow-{name}")
+    for _ in range(20):
+        config = {"u": _random_u(rng)}
+        chow = tropdeg.degree(name, config, method="chow")
+        tropical = tropdeg.degree(name, config, seeds=(1,))
+        assert chow.degree == tropical.degree, config

@@ -1,0 +1,158 @@
+"""One-parameter degrees from Chow points: Theorem 3.2, Example 3.4 and Proposition 3.1.
+
+For a one-parameter configuration of initial segments u_i = {0, 1, …, u_i},
+
+    deg X_[u] = Σ_j u_j · deg(in_{−u}(X) : ⟨x_j⟩^∞)                            (17)
+
+where in_{−u}(X) is the initial monomial ideal for a term order refining −u (Theorem 3.2).
+The vector (deg(M : x_j^∞))_j is the Chow point of M = in_{−u}(X): the vertex of the Chow
+polytope of X that u selects.  With c = codim X, the top-dimensional components of M are the
+coordinate subspaces V(x_S) for the minimal sets S of c variables that meet the support of
+every generator; their multiplicities μ_S are the numbers of standard monomials of M with
+x_j = 1 for j ∉ S, and the Chow point is Σ_S μ_S · e_{complement of S} [Kapranov, Sturmfels,
+Zelevinsky, Thm. 2.6].  All of this is exact integer arithmetic; the Gröbner basis comes from
+gfan (``_buchberger -w -r``: the weight w = (max u + 1)·1 − u refined by reverse lex).
+
+For a hypersurface V(ψ) of degree d (Example 3.4): deg X_[u] = d·|u| − Ψ(u), with Ψ the
+min-plus tropicalisation of ψ.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations, product
+
+from tropdeg.config import Configuration
+from tropdeg.errors import MethodError
+from tropdeg.models import Model
+
+Monomial = tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class ChowResult:
+    """deg X_[u] by Theorem 3.2, with the Chow point and the initial monomial ideal."""
+
+    degree: int
+    chow_point: tuple[int, ...]
+    initial_ideal: tuple[Monomial, ...]
+    method: str  # "theorem 3.2" or "example 3.4"
+
+
+def initial_segments(config: Configuration) -> tuple[int, ...]:
+    """u for a one-parameter configuration of initial segments, else a MethodError."""
+    if not config.is_one_parameter_initial_segments():
+        raise MethodError(
+            "the Chow method (Theorem 3.2) needs one parameter with initial segments "
+            "u_i = {0, 1, ..., u_i}; use --method tropical for this configuration"
+        )
+    return config.initial_segment_vector()
+
+
+def hypersurface_degree(model: Model, u: Sequence[int]) -> int:
+    """Example 3.4: deg X_[u] = d·|u| − min over the terms m of ψ of ⟨m, u⟩ (d = deg ψ)."""
+    (poly,) = model.sympy_polys()
+    terms = poly.monoms()
+    d = sum(terms[0])
+    return d * sum(u) - min(sum(a * b for a, b in zip(m, u, strict=True)) for m in terms)
+
+
+def initial_monomial_ideal(model: Model, u: Sequence[int]) -> tuple[Monomial, ...]:
+    """Minimal generators of in_{−u}(I(X)) for −u refined by reverse lex (gfan)."""
+    from tropdeg.backends import gfan
+
+    n = len(model.variables)
+    top = max(u) + 1
+    weight = "(" + ",".join(str(top - x) for x in u) + ")"
+    ideal = gfan.to_gfan_polys(model.equations, model.variables)
+    out = gfan.run(["_buchberger", "-w", "-r"], f"{gfan.gfan_ring(n)}\n{ideal}\n{weight}\n")
+    body = out[out.index("{") + 1 : out.rindex("}")]
+    leads = [_leading_monomial(p, n) for p in body.split(",") if p.strip()]
+    return _minimalize(leads)
+
+
+_TERM = re.compile(r"^\s*[+-]?\s*([^+-]+)")
+
+
+def _leading_monomial(poly: str, n: int) -> Monomial:
+    """The first term of a polynomial printed by gfan (gfan prints the initial term first)."""
+    match = _TERM.match(poly)
+    if match is None:
+        raise MethodError(f"cannot parse gfan's polynomial {poly!r}")
+    exps = [0] * n
+    for factor in match.group(1).strip().split("*"):
+        name, _, power = factor.partition("^")
+        if name.startswith("x") and name[1:].isdigit():
+            exps[int(name[1:])] += int(power or 1)
+    return tuple(exps)
+
+
+def _divides(a: Monomial, b: Monomial) -> bool:
+    return all(x <= y for x, y in zip(a, b, strict=True))
+
+
+def _minimalize(gens: Sequence[Monomial]) -> tuple[Monomial, ...]:
+    unique = sorted(set(gens), key=lambda m: (sum(m), m))
+    minimal: list[Monomial] = []
+    for m in unique:
+        if not any(_divides(g, m) for g in minimal):
+            minimal.append(m)
+    return tuple(minimal)
+
+
+def saturate(gens: Sequence[Monomial], j: int) -> tuple[Monomial, ...]:
+    """M : x_j^∞ for a monomial ideal: set the exponent of x_j to zero in every generator."""
+    return _minimalize([tuple(0 if i == j else e for i, e in enumerate(m)) for m in gens])
+
+
+def top_components(gens: Sequence[Monomial], n: int) -> dict[tuple[int, ...], int]:
+    """The top-dimensional components V(x_S) of a monomial ideal, with multiplicities μ_S."""
+    if not gens:
+        return {}
+    supports = [frozenset(i for i, e in enumerate(m) if e) for m in gens]
+    for c in range(1, n + 1):
+        covers = [s for s in combinations(range(n), c) if all(sup & set(s) for sup in supports)]
+        if covers:
+            return {s: _local_length(gens, s) for s in covers}
+    raise MethodError("internal: a monomial ideal without a cover")
+
+
+def _local_length(gens: Sequence[Monomial], s: tuple[int, ...]) -> int:
+    """Standard monomials of M with x_j = 1 for j ∉ S (an Artinian ideal in k[x_S])."""
+    local = _minimalize([tuple(m[i] for i in s) for m in gens])
+    bounds = []
+    for k in range(len(s)):
+        powers = [g[k] for g in local if all(e == 0 for i, e in enumerate(g) if i != k)]
+        if not powers:
+            raise MethodError("internal: a top component is not isolated")
+        bounds.append(min(powers))
+    return sum(
+        1
+        for mono in product(*(range(b) for b in bounds))
+        if not any(_divides(g, mono) for g in local)
+    )
+
+
+def chow_point(gens: Sequence[Monomial], n: int) -> tuple[int, ...]:
+    """(deg(M : x_j^∞))_j = Σ_S μ_S · (indicator of the complement of S)."""
+    point = [0] * n
+    for s, mult in top_components(gens, n).items():
+        for j in range(n):
+            if j not in s:
+                point[j] += mult
+    return tuple(point)
+
+
+def chow_degree(model: Model, config: Configuration) -> ChowResult:
+    """deg X_[u] by Theorem 3.2 (Example 3.4's fast path for a hypersurface)."""
+    u = initial_segments(config)
+    n = len(model.variables)
+    if not model.equations:  # X = P^n: the scroll S_u has degree |u|
+        return ChowResult(sum(u), (1,) * n, (), "theorem 3.2")
+    if len(model.equations) == 1:
+        return ChowResult(hypersurface_degree(model, u), (), (), "example 3.4")
+    gens = initial_monomial_ideal(model, u)
+    point = chow_point(gens, n)
+    return ChowResult(sum(a * b for a, b in zip(u, point, strict=True)), point, gens, "theorem 3.2")
