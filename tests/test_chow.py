@@ -79,3 +79,41 @@ def test_chow_and_tropical_agree_on_random_configurations(name):
         chow = tropdeg.degree(name, config, method="chow")
         tropical = tropdeg.degree(name, config, seeds=(1,))
         assert chow.degree == tropical.degree, config
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize("name", ["F", "E", "Gp"])
+def test_corollary_3_3_decides_when_the_bound_is_attained(name):
+    """Prop. 3.1's bound is attained iff V(L_u) ∩ X = ∅ (two computations that must agree)."""
+    from tropdeg.chow import corollary_3_3
+
+    model = builtin_model(name)
+    rng = random.Random(f"cor-{name}")
+    seen = set()
+    for _ in range(12):
+        u = _random_u(rng)
+        result = tropdeg.degree(name, {"u": u}, method="chow")
+        attained = result.bound == result.degree
+        assert corollary_3_3(model, u) == attained, u
+        seen.add(attained)
+    assert seen == {True, False} or name != "F"
+
+
+@pytest.mark.gfan
+def test_proposition_3_1_is_attained_in_general_position(user_cache):
+    """After a generic linear change of coordinates the bound deg(X)·(u_c + … + u_n) holds."""
+    import sympy
+
+    from tropdeg.chow import corollary_3_3
+    from tropdeg.models import model_from_equations
+
+    rng = random.Random(11)
+    x = sympy.Matrix(3, 3, sympy.symbols(" ".join(MATRIX_VARIABLES)))
+    change = sympy.Matrix(9, 9, lambda i, j: rng.randint(-3, 3))
+    y = change * sympy.Matrix(list(x))
+    det = sympy.expand(sympy.Matrix(3, 3, list(y)).det())
+    model = model_from_equations("F generic", MATRIX_VARIABLES, [str(det)], dim=7, degree=3)
+    u = (0, 0, 1, 0, 0, 1, 1, 1, 2)
+    result = tropdeg.degree(model, {"u": list(u)}, method="chow")
+    assert result.degree == result.bound == 18
+    assert corollary_3_3(model, u)

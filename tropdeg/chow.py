@@ -156,3 +156,36 @@ def chow_degree(model: Model, config: Configuration) -> ChowResult:
     gens = initial_monomial_ideal(model, u)
     point = chow_point(gens, n)
     return ChowResult(sum(a * b for a, b in zip(u, point, strict=True)), point, gens, "theorem 3.2")
+
+
+def corollary_3_3(model: Model, u: Sequence[int], seed: int = 0) -> bool:
+    """Whether deg X_[u] attains the bound of Proposition 3.1 (Corollary 3.3).
+
+    Sort u increasingly; with c = codim X let c₋ ≤ c ≤ c₊ be the first and last sorted
+    positions where u takes the value u_c.  L_u consists of the variables at sorted positions
+    after c₊ and c₊ − c + 1 generic linear forms in the variables at positions c₋..c₊.  The
+    bound is attained iff V(L_u) ∩ X = ∅, i.e. iff I(X) + ⟨L_u⟩ has Krull dimension 0 (gfan).
+    The generic forms get random integer coefficients from ``seed``.
+    """
+    import random
+
+    from tropdeg.backends import gfan
+
+    n = len(model.variables)
+    if model.dim is None:
+        raise MethodError(f"model {model.name!r} has unknown dimension")
+    codim = n - 1 - model.dim
+    order = sorted(range(n), key=lambda i: u[i])
+    value = u[order[codim]]
+    low = min(p for p in range(n) if u[order[p]] == value)
+    high = max(p for p in range(n) if u[order[p]] == value)
+    rng = random.Random(seed)
+    forms = [model.variables[order[p]] for p in range(high + 1, n)]
+    for _ in range(high - codim + 1):
+        forms.append(
+            " + ".join(
+                f"{rng.randint(1, 10**6)}*{model.variables[order[p]]}" for p in range(low, high + 1)
+            )
+        )
+    ideal = gfan.to_gfan_polys([*model.equations, *forms], model.variables)
+    return gfan.krull_dimension(n, ideal) == 0
