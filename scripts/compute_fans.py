@@ -184,7 +184,7 @@ def compute_one(name: str, timeout: float) -> tuple[str, dict[str, Any], list[st
         "output_file": f"{name}.gfan",
         "input_ideal": list(model.equations),
         "variables": list(model.variables),
-        "gfan_variables": [f"x{i}" for i in range(n)],
+        "gfan_variables": [gfan.gfan_name(i, n) for i in range(n)],
         "ideal_hash": model.ideal_hash(),
         "symmetry_generators": symmetry,
         "symmetry_note": (

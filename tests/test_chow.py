@@ -58,7 +58,7 @@ def test_non_initial_segments_are_refused_with_a_pointer():
     with pytest.raises(MethodError, match="--method tropical"):
         chow_degree(builtin_model("F"), radial(1, 1))
     config = parse_configuration({"sets": {"x13": [[0], [2]]}}, MATRIX_VARIABLES)
-    with pytest.raises(MethodError, match="initial segments"):
+    with pytest.raises(MethodError, match="--method tropical"):
         tropdeg.degree("F", config, method="chow")
 
 
@@ -117,3 +117,10 @@ def test_proposition_3_1_is_attained_in_general_position(user_cache):
     result = tropdeg.degree(model, {"u": list(u)}, method="chow")
     assert result.degree == result.bound == 18
     assert corollary_3_3(model, u)
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize("name, expected", [("F", 24), ("E", 76), ("G", 104), ("Gp", 56)])
+def test_table_2_by_proposition_4_2(name, expected):
+    """Theorem 3.10 for v, then Theorem 3.2 for w: Table 2 without the tropical engine."""
+    assert tropdeg.degree(name, radial(1, 1), method="chow").degree == expected

@@ -130,3 +130,21 @@ def test_bad_configurations_are_one_line_errors(tmp_path, capsys, content, fragm
 def test_debug_shows_the_traceback():
     with pytest.raises(Exception, match="unknown model"):
         main(["--debug", "degree", "--model", "Q"])
+
+
+@pytest.mark.gfan
+def test_ideal_of_a_distortion_and_its_model_file(tmp_path, user_cache, capsys):
+    assert main(["ideal", "--model", "F", "--u", "examples/table1_u.json", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["counts"] == {"2": 15, "3": 3}  # Example 1.1
+    out = tmp_path / "F_t2.json"
+    assert main(["ideal", "--model", "F", "--u", "examples/table2.json", "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    # the written ideal is a model: its own degree is Table 2's 24, by yet another route
+    assert main(["degree", "--model", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["degree"] == 24
+
+
+def test_mingens_needs_a_configuration(capsys):
+    assert main(["ideal", "--model", "F", "--mingens"]) == 2
+    assert "--u" in capsys.readouterr().err

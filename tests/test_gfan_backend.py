@@ -102,3 +102,14 @@ def test_puiseux_weight_gives_maximal_cone_and_traversal_of_Gp():
     r = gfan.tropical_traverse(pair.output, sym, timeout=120, progress=seen.append)
     assert "F_VECTOR\n1 32 213 603 780 390" in r.output
     assert "MAXIMAL_CONES_ORBITS" in r.output and "\nMAXIMAL_CONES\n" in r.output
+
+
+@pytest.mark.gfan
+def test_variable_names_are_not_prefixes_of_each_other():
+    """Regression: gfan 0.6.2 parsed x11 as x1 in Q[x0,...,x11]; names are now padded."""
+    names = [f"v{i}" for i in range(12)]
+    ideal = gfan.to_gfan_polys(["v2*v11 - v3*v10", "v1*v11"], names)
+    weights = "(" + ",".join(["1"] * 12) + ")"
+    out = gfan.run(["_buchberger", "-w", "-r"], f"{gfan.gfan_ring(12)}\n{ideal}\n{weights}\n")
+    back = gfan.from_gfan_polys(out[out.index("{") :], names)
+    assert "v1*v11" in back and "v2*v11" in back and "v1^2" not in back

@@ -45,8 +45,8 @@ def initial_segments(config: Configuration) -> tuple[int, ...]:
     """u for a one-parameter configuration of initial segments, else a MethodError."""
     if not config.is_one_parameter_initial_segments():
         raise MethodError(
-            "the Chow method (Theorem 3.2) needs one parameter with initial segments "
-            "u_i = {0, 1, ..., u_i}; use --method tropical for this configuration"
+            "Theorem 3.2 needs one parameter with initial segments u_i = {0, 1, ..., u_i} "
+            "(or sets that decompose by Proposition 4.2); use --method tropical instead"
         )
     return config.initial_segment_vector()
 

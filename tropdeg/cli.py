@@ -19,7 +19,7 @@ from tropdeg import __version__
 from tropdeg.cache import atomic_write_bytes
 from tropdeg.config import load_configuration, radial
 from tropdeg.degree import METHODS, DegreeResult, degree
-from tropdeg.errors import TropdegError
+from tropdeg.errors import MethodError, TropdegError
 from tropdeg.variety import describe, resolve_model, tropical_variety
 
 CAMERA_MODELS_HELP = (
@@ -49,6 +49,9 @@ EPILOG_CONFIG = """examples:
 """
 
 EPILOG_IDEAL = """examples:
+  tropdeg ideal --model F --u examples/table1_u.json          # Example 1.1
+  tropdeg ideal --model Gp --u examples/table1_v.json --mingens
+  tropdeg ideal --model E --u examples/table2.json --out E_t2.json
   tropdeg ideal --model Gp
   tropdeg ideal --model my_model.json --json
 """
@@ -163,10 +166,28 @@ def build_parser() -> argparse.ArgumentParser:
         "ideal",
         help="the generators of the ideal of X",
         epilog=EPILOG_IDEAL,
-        description="Print the generators of I(X), grouped by degree.",
+        description="Print the generators of I(X), or of I(X_[u]) by Theorem 3.10, by degree.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_model(p)
+    p.add_argument(
+        "--u",
+        metavar="FILE",
+        type=Path,
+        help="distortion configuration: print the generators of I(X_[u]) instead "
+        "(Theorem 3.10; several parameters by Proposition 4.2)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        type=Path,
+        help="write I(X_[u]) as a model file, usable as --model / --ideal",
+    )
+    p.add_argument(
+        "--mingens",
+        action="store_true",
+        help="also count the minimal generators per degree (Macaulay2)",
+    )
     p.add_argument("--json", action="store_true", help="print the generators as JSON")
     p.set_defaults(run=cmd_ideal)
     return parser
@@ -293,18 +314,59 @@ def cmd_config_show(args: argparse.Namespace) -> int:
 
 def cmd_ideal(args: argparse.Namespace) -> int:
     model = resolve_model(args.model)
-    by_degree: dict[int, list[str]] = defaultdict(list)
-    for eq, poly in zip(model.equations, model.sympy_polys(), strict=True):
-        by_degree[poly.total_degree()].append(eq)
-    data = {
-        "model": model.name,
-        "variables": list(model.variables),
-        "generators": {str(d): gens for d, gens in sorted(by_degree.items())},
-    }
-    lines = [f"ideal of {model.name} in {', '.join(model.variables)}"]
-    for d, gens in sorted(by_degree.items()):
+    if args.u is None:
+        if args.mingens:
+            raise MethodError("--mingens needs --u (the generators of I(X) are printed as given)")
+        by_degree: dict[int, list[str]] = defaultdict(list)
+        for eq, poly in zip(model.equations, model.sympy_polys(), strict=True):
+            by_degree[poly.total_degree()].append(eq)
+        data: dict[str, Any] = {
+            "model": model.name,
+            "variables": list(model.variables),
+            "generators": {str(d): gens for d, gens in sorted(by_degree.items())},
+        }
+        title = f"ideal of {model.name} in {', '.join(model.variables)}"
+        groups = sorted(by_degree.items())
+    else:
+        from tropdeg import ideals
+
+        config = load_configuration(args.u, model.variables)
+        if config.is_one_parameter_initial_segments():
+            ideal = ideals.ideal_of_distortion(model, config)
+            how = "Theorem 3.10"
+        else:
+            ideal = ideals.iterated_ideal(model, config)
+            how = "Theorem 3.10 iterated by Proposition 4.2"
+        data = ideal.to_json()
+        if args.mingens:
+            data["minimal_generators"] = {
+                str(d): k for d, k in ideals.minimal_generator_counts(ideal).items()
+            }
+        groups = [(d, list(gs)) for d, gs in ideal.by_degree().items()]
+        title = (
+            f"ideal of {model.name}_[u] for {args.u} ({how}), "
+            f"in {len(ideal.variables)} variables: {', '.join(ideal.variables)}"
+        )
+        if args.out is not None:
+            document = {
+                "name": f"{model.name}_[u]",
+                "variables": list(ideal.variables),
+                "equations": list(ideal.generators),
+                "dim": ideal.dim,
+                "description": f"{title}; labels: {', '.join(ideal.labels)}",
+                "provenance": ideal.provenance,
+            }
+            atomic_write_bytes(args.out, (json.dumps(document, indent=1) + "\n").encode())
+    lines = [title]
+    for d, gens in groups:
         lines.append(f"degree {d}: {len(gens)} generator{'s' if len(gens) != 1 else ''}")
-        lines.extend(f"  {g}" for g in gens)
+        if args.out is None:
+            lines.extend(f"  {g}" for g in gens)
+    if "minimal_generators" in data:
+        counts = ", ".join(f"{k} of degree {d}" for d, k in data["minimal_generators"].items())
+        lines.append(f"minimal generators (Macaulay2): {counts}")
+    if args.out is not None:
+        lines.append(f"wrote {args.out} (a model file: tropdeg fan --ideal {args.out})")
     _emit(args, data, lines)
     return 0
 

@@ -118,7 +118,9 @@ def degree(
     * ``"tropical"`` — stable intersection (Theorem 4.4); each seed gives an independent
       generic ξ, and all counts must agree;
     * ``"chow"`` — Theorem 3.2 for one parameter with initial segments: u · Chow point of
-      in_{−u}(X), from a Gröbner basis (:mod:`tropdeg.chow`);
+      in_{−u}(X), from a Gröbner basis (:mod:`tropdeg.chow`); for several parameters whose
+      sets decompose (Proposition 4.2, e.g. order ideals), Theorem 3.10 builds I(X_[v]) and
+      Theorem 3.2 is applied to it (:mod:`tropdeg.ideals`), sharing no code with the engine;
     * ``"section"`` — count the points of a random linear section over a finite field with
       Macaulay2 (:mod:`tropdeg.section`), for two seeds and primes;
     * ``"all"`` — every method; raises MethodError if any two disagree.
@@ -131,7 +133,7 @@ def degree(
     delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
     if method == "all":
         parts = [_tropical(variety, cfg, delta, seeds, progress, start)]
-        if cfg.is_one_parameter_initial_segments():
+        if chow_applies(cfg):
             parts.append(_chow(variety, cfg, delta, time.perf_counter()))
         parts.append(_section(variety, cfg, delta, seeds, time.perf_counter()))
         degrees = {p.method: p.degree for p in parts}
@@ -192,18 +194,39 @@ def _tropical(
     )
 
 
-def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float) -> DegreeResult:
-    """Theorem 3.2 (one parameter, initial segments): u · (Chow point of in_{−u}(X))."""
-    from tropdeg.chow import chow_degree
+def chow_applies(cfg: Configuration) -> bool:
+    """Whether Theorem 3.2 applies, directly or after Proposition 4.2's decomposition."""
+    from tropdeg.ideals import decompose
 
-    result = chow_degree(variety.model, cfg)
+    if cfg.is_one_parameter_initial_segments():
+        return True
+    try:
+        decompose(cfg)
+    except MethodError:
+        return False
+    return True
+
+
+def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float) -> DegreeResult:
+    """Theorem 3.2: u · (Chow point of in_{−u}(X)).
+
+    For several parameters, Proposition 4.2 first: X_[u] = (X_[v])_[w], with I(X_[v]) by
+    Theorem 3.10 (:func:`tropdeg.ideals.iterated_degree`).
+    """
+    from tropdeg.chow import chow_degree
+    from tropdeg.ideals import iterated_degree
+
+    if cfg.is_one_parameter_initial_segments():
+        degree = chow_degree(variety.model, cfg).degree
+    else:
+        degree = iterated_degree(variety.model, cfg)
     return DegreeResult(
         model=variety.model.name,
         dim=variety.fan.dim - 1 + cfg.r,
         ambient=cfg.N,
-        degree=result.degree,
+        degree=degree,
         delta=delta,
-        raw=result.degree * delta,
+        raw=degree * delta,
         bound=proposition_3_1_bound(variety, cfg),
         method="chow",
         seconds=time.perf_counter() - start,

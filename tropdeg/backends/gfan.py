@@ -226,27 +226,38 @@ def version() -> str:
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
+def gfan_name(i: int, n: int) -> str:
+    """The name of variable i of n for gfan, zero-padded to a common width.
+
+    gfan 0.6.2 reads variable names by prefix: in ``Q[x0,...,x11]`` it parses ``x11`` as
+    ``x1`` times 1.  With names of equal length (``x00, ..., x11``) no name is a prefix of
+    another.
+    """
+    return f"x{i:0{len(str(max(n - 1, 0)))}d}"
+
+
 def gfan_ring(n: int) -> str:
-    """gfan's ring line ``Q[x0,...,x{n-1}]``."""
-    return "Q[" + ",".join(f"x{i}" for i in range(n)) + "]"
+    """gfan's ring line ``Q[x0,...,x{n-1}]``, with the names of :func:`gfan_name`."""
+    return "Q[" + ",".join(gfan_name(i, n) for i in range(n)) + "]"
 
 
 def to_gfan_polys(equations: Sequence[str], variables: Sequence[str]) -> str:
-    """``{p1,\\n p2, ...}`` with ``variables`` renamed to x0, x1, ... and ``**`` as ``^``."""
+    """``{p1,\\n p2, ...}`` with ``variables`` renamed as in :func:`gfan_ring`, ``**`` as ``^``."""
     index = {v: i for i, v in enumerate(variables)}
+    n = len(variables)
 
     def rename(m: re.Match[str]) -> str:
         name = m.group(0)
         if name not in index:
             raise ToolError(f"unknown variable {name!r} in equation sent to gfan")
-        return f"x{index[name]}"
+        return gfan_name(index[name], n)
 
     polys = [_IDENT.sub(rename, eq.replace("**", "^")).replace(" ", "") for eq in equations]
     return "{" + ",\n".join(polys) + "}"
 
 
 def from_gfan_polys(text: str, variables: Sequence[str]) -> str:
-    """Rename gfan's x0, x1, ... back to ``variables``."""
+    """Rename gfan's variables (:func:`gfan_name`) back to ``variables``."""
     return re.sub(r"\bx(\d+)\b", lambda m: variables[int(m.group(1))], text)
 
 
