@@ -20,6 +20,7 @@ import argparse
 import random
 import time
 from collections.abc import Callable
+from functools import partial
 
 from tropdeg.config import Configuration, radial
 from tropdeg.fan import Fan
@@ -92,11 +93,11 @@ def main() -> None:
         config = CONFIGS[table][1]()
         fan = fans[model]
         xi, _ = generic_xi(fan, config, args.seed)  # warm-up and the choice of ξ
-        fast_s, fast = best_time(lambda: count(fan, config, xi, engine="batched"), args.repeat)
+        fast_s, fast = best_time(partial(count, fan, config, xi, engine="batched"), args.repeat)
         total_fast += fast_s
         exact_cell = ratio_cell = ""
         if args.rational == "all" or (args.rational == "small" and (table, model) not in LARGE):
-            exact_s, exact = best_time(lambda: count(fan, config, xi, engine="rational"), 1)
+            exact_s, exact = best_time(partial(count, fan, config, xi, engine="rational"), 1)
             if sorted(exact.terms, key=repr) != sorted(fast.terms, key=repr):
                 raise SystemExit(f"{table}:{model}: the engines disagree")
             total_small_fast += fast_s

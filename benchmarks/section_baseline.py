@@ -39,10 +39,26 @@ MODELS = ("F", "E", "G", "Gp", "Gpp")
 #: Degrees as printed in the paper (text copy; None where the table has no entry).  Table 3's
 #: G and G' values may be garbled in the copy.
 PAPER: dict[tuple[str, str], int | None] = {
-    ("T1u", "F"): 16, ("T1u", "E"): 52, ("T1u", "G"): 68, ("T1u", "Gp"): 42, ("T1u", "Gpp"): None,
-    ("T1v", "F"): 8, ("T1v", "E"): 26, ("T1v", "G"): 37, ("T1v", "Gp"): 19, ("T1v", "Gpp"): 23,
-    ("T2", "F"): 24, ("T2", "E"): 76, ("T2", "G"): 104, ("T2", "Gp"): 56, ("T2", "Gpp"): None,
-    ("T3", "F"): 115, ("T3", "E"): 354, ("T3", "G"): 245, ("T3", "Gp"): 475, ("T3", "Gpp"): None,
+    ("T1u", "F"): 16,
+    ("T1u", "E"): 52,
+    ("T1u", "G"): 68,
+    ("T1u", "Gp"): 42,
+    ("T1u", "Gpp"): None,
+    ("T1v", "F"): 8,
+    ("T1v", "E"): 26,
+    ("T1v", "G"): 37,
+    ("T1v", "Gp"): 19,
+    ("T1v", "Gpp"): 23,
+    ("T2", "F"): 24,
+    ("T2", "E"): 76,
+    ("T2", "G"): 104,
+    ("T2", "Gp"): 56,
+    ("T2", "Gpp"): None,
+    ("T3", "F"): 115,
+    ("T3", "E"): 354,
+    ("T3", "G"): 245,
+    ("T3", "Gp"): 475,
+    ("T3", "Gpp"): None,
 }
 
 
@@ -52,8 +68,10 @@ def _entries(only: str | None) -> list[tuple[str, str]]:
         for item in only.split(","):
             table, _, model = item.strip().partition(":")
             if table not in CONFIGS or model not in MODELS:
-                raise SystemExit(f"bad --only entry {item!r}; use e.g. T3:E (tables "
-                                 f"{', '.join(CONFIGS)}; models {', '.join(MODELS)})")
+                raise SystemExit(
+                    f"bad --only entry {item!r}; use e.g. T3:E (tables "
+                    f"{', '.join(CONFIGS)}; models {', '.join(MODELS)})"
+                )
             out.append((table, model))
         return out
     return [(t, m) for t in CONFIGS for m in MODELS]
@@ -62,15 +80,22 @@ def _entries(only: str | None) -> list[tuple[str, str]]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
-    ap.add_argument("--primes", type=int, nargs="+", default=[DEFAULT_PRIME],
-                    help="run j uses primes[j %% len(primes)] (default: %(default)s)")
+    ap.add_argument(
+        "--primes",
+        type=int,
+        nargs="+",
+        default=[DEFAULT_PRIME],
+        help="run j uses primes[j %% len(primes)] (default: %(default)s)",
+    )
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per M2 run")
     ap.add_argument("--only", help="comma-separated TABLE:MODEL entries, run in that order")
     ap.add_argument("--jsonl", help="append one JSON object per run to this file")
     args = ap.parse_args(argv)
 
-    header = f"{'table':5} {'model':5} {'config':26} {'paper':>6} {'raw counts':>16} " \
-             f"{'seconds':>16} {'gb s':>16}"
+    header = (
+        f"{'table':5} {'model':5} {'config':26} {'paper':>6} {'raw counts':>16} "
+        f"{'seconds':>16} {'gb s':>16}"
+    )
     print(header)
     print("-" * len(header))
     for table, name in _entries(args.only):
@@ -83,17 +108,32 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 res = section_count(model, config, seed=seed, prime=prime, timeout=args.timeout)
             except TropdegError as exc:
-                record = {"table": table, "model": name, "config": label, "seed": seed,
-                          "prime": prime, "error": str(exc), "seconds": time.monotonic() - start}
+                record = {
+                    "table": table,
+                    "model": name,
+                    "config": label,
+                    "seed": seed,
+                    "prime": prime,
+                    "error": str(exc),
+                    "seconds": time.monotonic() - start,
+                }
                 counts.append("ERR")
                 secs.append(f"{record['seconds']:.1f}")
                 gbs.append("-")
                 print(f"  {table}:{name} seed {seed}: {exc}", file=sys.stderr)
             else:
-                record = {"table": table, "model": name, "config": label, "seed": seed,
-                          "raw_count": res.raw_count, "prime": res.prime,
-                          "linear_forms": res.linear_forms, "seconds": round(res.seconds, 3),
-                          "gb_seconds": round(res.gb_seconds, 3), "engine": res.engine}
+                record = {
+                    "table": table,
+                    "model": name,
+                    "config": label,
+                    "seed": seed,
+                    "raw_count": res.raw_count,
+                    "prime": res.prime,
+                    "linear_forms": res.linear_forms,
+                    "seconds": round(res.seconds, 3),
+                    "gb_seconds": round(res.gb_seconds, 3),
+                    "engine": res.engine,
+                }
                 counts.append(str(res.raw_count))
                 secs.append(f"{res.seconds:.1f}")
                 gbs.append(f"{res.gb_seconds:.1f}")
@@ -101,8 +141,11 @@ def main(argv: list[str] | None = None) -> int:
                 with open(args.jsonl, "a", encoding="utf-8") as fh:
                     fh.write(json.dumps(record) + "\n")
         paper = PAPER[(table, name)]
-        print(f"{table:5} {name:5} {label:26} {paper if paper is not None else '-':>6} "
-              f"{'/'.join(counts):>16} {'/'.join(secs):>16} {'/'.join(gbs):>16}", flush=True)
+        print(
+            f"{table:5} {name:5} {label:26} {paper if paper is not None else '-':>6} "
+            f"{'/'.join(counts):>16} {'/'.join(secs):>16} {'/'.join(gbs):>16}",
+            flush=True,
+        )
     return 0
 
 

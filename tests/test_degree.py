@@ -157,7 +157,9 @@ ERRATA = [
 @pytest.mark.parametrize("name, config, expected", ERRATA)
 def test_errata_are_confirmed_by_two_methods(name, config, expected):
     result = tropdeg.degree(name, config, method="all")
-    assert {p.method: p.degree for p in result.parts} == {"tropical": expected, "section": expected}
+    degrees = {p.method: p.degree for p in result.parts}
+    assert {"tropical", "section"} <= set(degrees)
+    assert set(degrees.values()) == {expected}
 
 
 @pytest.mark.macaulay2

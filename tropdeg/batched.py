@@ -2,35 +2,96 @@
 
 The walk is the same as in the exact engine — V(G) from the points of V(F) on the facets of G,
 then breadth-first along the edges of P_G = {A_G z ≥ ξ} that stay in relint G — but all faces
-of one dimension, and all vertices of one breadth-first round, are processed together as
-stacks of small integer matrices.
+of one dimension, and all vertices of one breadth-first round, are processed together, and no
+linear system is ever solved: every vertex carries its exact integer *state*, and each step
+updates it by a rank-one formula (Sherman–Morrison, in the fraction-free form of Bareiss).
 
-Exactness does not rest on floating point.  Every quantity is an integer computed in int64:
-for a tie set T, det A_T and the adjugate adj A_T (rounded from a floating-point inverse and
-then *verified* by the exact identity A_T · adj A_T = det · I), the vertex z = adj·ξ_T / det,
-the slacks det·(A z − ξ), the facet values of z and the edge rates.  Ratio tests compare
-rationals s/q; floating point only proposes the minimum, which is certified when the runner-up
-is larger by a relative margin far above the rounding error, and is otherwise decided with
-Python integers.  Any int64 overflow is detected (each product is recomputed in floating
-point and must agree to within rounding); an overflow, or a failed verification, raises
-:class:`Unsupported` and the caller falls back to the exact rational engine.
+**The state of a vertex.**  Let v be a vertex of P_G with the ordered tie set T = (T_1, ..,
+T_m), m = dim G + r.  Its edge directions d_1, .., d_m ∈ span(G) × R^r are fixed by Φ(d_p)_{T_q}
+= c·δ_pq: moving along d_p releases the tie T_p and keeps the others.  They are kept in
+*ambient* coordinates (w ∈ Z^n, s ∈ Z^r), so no coordinate change is needed between faces:
+
+    M = [ S | D ] (R rows),  [ Z | W ] (n rows),        M ∈ Z^{(R+n) × (1+m)}, c ∈ Z_{>0},
+
+with S = c·(Φ(v) − ξ) the scaled slacks, D = Φ(d_1 .. d_m) the rates (so D[T_q, p] = c·δ_qp),
+Z = c·w(v) and W = w(d_1 .. d_m).  (It is stored transposed, one contiguous row per column of
+M.)  The state is a positive integer multiple λ of the data c_L·(v, d/c) for a lattice basis of
+Λ_G = span(G) ∩ Z^n (c_L = |det A_G[T]| in that basis), which makes it integral; only its ray
+(the ratios) enters any decision.
+
+**A breadth-first step** leaves tie T_p for the row j minimising S_j / −D[j, p] over the rows
+with D[j, p] < 0 (the ratio test).  With a = −D[j, p] > 0 and u = M[j, :] − c·e_{p+1},
+
+    M' = (a·M + M[:, p+1] ⊗ u) / c,       c' = a,       T' = T with T_p replaced by j.
+
+(Φ(v') = Φ(v) + (S_j/(c·a))·D[:, p] gives column 0; the directions of v' are a·d_q + D[j, q]·d_p
+for q ≠ p and −c·d_p for p, all divided by c.)  The division is exact: for λ = 1 it yields the
+adjugate data of the lattice basis at v', and a = λ·c'_L, so the quotient is λ·(integer data).
+The new column p is −d_p, the edge back to v, which is therefore not walked again.
+
+**Entering G from a point x of V(F)** on its facet F (state M_F, c_F, ties T, m − 1 directions):
+take a ray ρ of G off F (in ambient coordinates, s = 0; h_F(ρ) > 0 for the inward normal h_F).
+The direction d = c_F·ρ − Σ_q Φ(ρ)_{T_q}·d_q^F keeps T tight and points into G (h_F(d) =
+c_F·h_F(ρ) > 0); as a column of M it is
+
+    δ = c_F·[Φ(ρ); ρ] − M_F[:, 1:]·Φ(ρ)_T.
+
+The ratio test along δ gives the first row j to become tight (none: the edge is a ray), and the
+step above, applied to [M_F | δ] with c = c_F and p = m, gives the state at the new vertex with
+ties (T, j) for the basis (B_F, ρ), that is λ_F·[Λ_G : Λ_F + Zρ] times the lattice data.  That
+index is h(ρ)/k where h(Λ_G) = kZ; every ray (and the lineality) of G lies in Λ_G, so k divides
+k_R = gcd of h over the rays of G, and q = h(ρ)/k_R divides the index: the state is divided by
+q, exactly, keeping λ an integer.  The rays are first made primitive modulo the lineality
+(:func:`_primitive_modulo_lineality`), without which λ grows by the rays' content at every
+level.  The edge back (column m) leaves G through F, so it is not walked.
+
+**Exactness.**  All of the above is integer arithmetic in int64, with every product bounded in
+advance (``_fits``; an overflow falls back to Python integers, and raises :class:`Unsupported`
+only if a *result* does not fit) and every division checked to leave no remainder (floating
+point may propose a quotient; int64 multiplication accepts it).  Relint decisions are the exact
+signs of h·(numerator of Z').  Ratio tests compare rationals S_j / −D[j, p]; floating point only
+proposes the minimum, certified when the runner-up is larger by a relative margin far above the
+rounding error, and otherwise decided with Python integers.  An exact tie, a point on a wall,
+or a second zero slack raises :class:`NotGenericBatch`.  The determinants reported for the
+maximal cones are recomputed with flint in the fan's face basis (see :meth:`Engine.run`).
+
+**Pruning** (all exact). (1) A breadth-first candidate is tested for relint G *before* its
+state is built (the sign of h·Z' needs only column 0 of M'). (2) The two edges known to lead
+back (to the parent vertex, or out of G through F) are not walked. (3) *Through-edges*: if
+points x ∈ V(F) and x' ∈ V(F') of two facets of G have the same tie set T, they lie on one line
+{T tight} in span(G) × R^r; the segment [x, x'] lies in P_G (convex) and in G, and carries no
+vertex of P_G (m − 1 < m rows are tight on it), and x' is on the side of x where h_F > 0. So
+the walk from x into G passes x' and leaves G through F' before its first vertex: it finds
+nothing in relint G, and neither does the walk from x'. A line meets the boundary of the cone G
+at most twice, so such pairs are found as the (G, T) that occur twice, and both walks are
+skipped. Conversely a remaining walk ends in relint G: had it left G through a facet F' first,
+at x' in relint F' (generic ξ) where the m − 1 rows T are independent on span(F') × R^r (the
+edge is transversal to F'), x' would be a point of V(F') with the tie set T. The relint test of
+the entered vertices is kept only as a check of this (and for walls, NotGenericBatch).
+Vertices are deduplicated per face by an int64 key, face·2^R + bitmask(T) (or the sorted tie
+set when that does not fit in 62 bits).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from tropdeg.config import Configuration
-from tropdeg.fan import Fan
+from tropdeg.fan import Fan, LevelArrays
 
 Int = np.int64
-# ξ must stay below this so that slacks det·(Az − ξ) fit comfortably in int64.
+# ξ must stay below this so that slacks c·(Φ(v) − ξ) fit comfortably in int64.
 XI_BOUND = 2**31
 # Relative margin beyond which a floating-point comparison of two ratios is certain.
 MARGIN = 1e-9
+# Products and sums are kept below this bound (int64 holds up to 2^63 − 1).
+LIMIT = 2**62
+# Items processed per numpy pass (keeps the (items, 1+m, R+n) stacks in cache).
+CHUNK = 2048
 
 
 class Unsupported(Exception):
@@ -41,23 +102,9 @@ class NotGenericBatch(Exception):
     """ξ is not generic (an exact tie); the caller draws another ξ."""
 
 
-@dataclass
-class _Level:
-    """The faces of one dimension, stacked: A_G (R × m) and facet functionals H_G (f × m)."""
-
-    a: np.ndarray  # (faces, R, m) int64
-    h: np.ndarray  # (faces, f_max, m) int64, zero rows padded
-    facets: np.ndarray  # (faces, f_max) facet indices one level down, −1 padded
-    basis: np.ndarray  # (faces, g, n) int64: B_G, rows spanning the face
-
-    def __post_init__(self) -> None:
-        self.a_bound = _bound(self.a)
-        self.h_bound = _bound(self.h)
-        self.b_bound = _bound(self.basis)
-
-
 def _bound(a: np.ndarray) -> int:
-    return int(np.abs(a).max()) if a.size else 0
+    """max |a| (0 for an empty array), without a temporary."""
+    return max(int(a.max()), -int(a.min())) if a.size else 0
 
 
 def _exact_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -65,26 +112,153 @@ def _exact_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.matmul(a.astype(object), b.astype(object))
 
 
-def _matmul(a: np.ndarray, b: np.ndarray, a_bound: int | None = None) -> np.ndarray:
+def _to_int64(a: np.ndarray) -> np.ndarray:
+    """An object array of Python integers as int64, refused if it does not fit."""
+    if a.size and int(np.abs(a).max()) >= LIMIT:
+        raise Unsupported("an int64 result overflows")
+    return a.astype(Int)
+
+
+def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Exact int64 batched product.
 
     |Σ_k a_ik b_kj| ≤ K · max|a| · max|b|; when that could exceed 2^62 the product is taken
     in Python integers, and refused (Unsupported) if the result does not fit in int64.
-    ``a_bound`` is a known bound on |a| (saves a pass over a large gathered array).
     """
-    if a.shape[-1] * (_bound(a) if a_bound is None else a_bound) * _bound(b) < 2**62:
+    if a.shape[-1] * _bound(a) * _bound(b) < LIMIT:
         return np.matmul(a, b)
-    exact = _exact_matmul(a, b)
-    if exact.size and int(np.abs(exact).max()) >= 2**62:
-        raise Unsupported("an int64 product overflows")
-    return exact.astype(Int)
+    return _to_int64(_exact_matmul(a, b))
 
 
-def _matmul_sign(a: np.ndarray, b: np.ndarray, a_bound: int | None = None) -> np.ndarray:
-    """The exact signs of a batched integer product (int64 when safe, else Python ints)."""
-    if a.shape[-1] * (_bound(a) if a_bound is None else a_bound) * _bound(b) < 2**62:
-        return np.sign(np.matmul(a, b))
-    return np.sign(_exact_matmul(a, b)).astype(np.int64)
+def _fits(*products: tuple[int, ...]) -> bool:
+    """Whether Σ over the given tuples of Π(bounds) stays below 2^62."""
+    total = 0
+    for factors in products:
+        term = 1
+        for f in factors:
+            term *= int(f)
+        total += term
+    return total < LIMIT
+
+
+def _exact_divide(num: np.ndarray, div: np.ndarray) -> np.ndarray:
+    """num / div for int64 ``num`` (k, ...) and positive ``div`` (k,), known to be exact.
+
+    Floating point proposes the quotient; it is accepted only if q·div = num exactly in int64
+    (|q·div| ≈ |num| < 2^62 cannot overflow), else recomputed by integer division and checked
+    again.  A remainder means the state was not what the theory says: Unsupported.
+    """
+    d = div.reshape(-1, *([1] * (num.ndim - 1)))
+    proposal = num * (1.0 / d)
+    q = np.rint(proposal, out=proposal).astype(Int)
+    if np.array_equal(q * d, num):
+        return q
+    q = num // d
+    if not np.array_equal(q * d, num):
+        raise Unsupported("internal: an exact division leaves a remainder")
+    return q
+
+
+def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
+    for lo in range(0, n, size):
+        yield slice(lo, min(n, lo + size))
+
+
+@dataclass
+class _Level:
+    """The faces of one dimension, stacked, with what entering them needs.
+
+    The pairs (G, p) of a face and one of its facets F are listed by F (``cof_start[F]`` ..
+    ``cof_start[F + 1]``): ``cof_face`` is G, ``cof_rays`` a ray ρ of G off F (primitive modulo
+    the lineality, with the smallest h_p(ρ) > 0), and ``cof_index`` = h_p(ρ) / gcd over the rays
+    of G of h_p, a divisor of [Λ_G : Λ_F + Zρ].
+    """
+
+    normals: np.ndarray  # (faces, f_max, n) int64, inward facet normals, zero padded
+    facets: np.ndarray  # (faces, f_max) facet indices one level down, −1 padded
+    cof_face: np.ndarray  # (pairs,)
+    cof_start: np.ndarray  # (faces one level down + 1,)
+    cof_rays: np.ndarray  # (pairs, n)
+    cof_index: np.ndarray  # (pairs,)
+
+    def __post_init__(self) -> None:
+        self.normals_bound = _bound(self.normals)
+        self.rays_bound = _bound(self.cof_rays)
+
+
+@dataclass
+class _Points:
+    """Vertices of P_G for faces G of one level, with their states (module docstring).
+
+    ``state[i, 0]`` is column 0 of M (S, Z) and ``state[i, q + 1]`` the direction releasing
+    ``ties[i, q]``; ``back[i]`` is a direction known to lead nowhere new (−1: none).
+    """
+
+    faces: np.ndarray  # (k,)
+    ties: np.ndarray  # (k, m)
+    scale: np.ndarray  # (k,) c > 0
+    state: np.ndarray  # (k, 1 + m, R + n)
+    back: np.ndarray  # (k,)
+    bounds: tuple[int, int, int] | None = None  # max |state|, max |state[:, 1:]|, max c
+
+    def __post_init__(self) -> None:
+        if self.bounds is None:
+            self.bounds = (_bound(self.state), _bound(self.state[:, 1:]), _bound(self.scale))
+        self.bound, self.dir_bound, self.scale_bound = self.bounds
+
+    def __len__(self) -> int:
+        return len(self.faces)
+
+    def take(self, idx: np.ndarray) -> _Points:
+        return _Points(
+            self.faces[idx], self.ties[idx], self.scale[idx], self.state[idx], self.back[idx]
+        )
+
+    @classmethod
+    def concat(cls, parts: Sequence[_Points]) -> _Points:
+        def joined(name: str) -> np.ndarray:
+            return np.concatenate([getattr(p, name) for p in parts])
+
+        return cls(
+            joined("faces"),
+            joined("ties"),
+            joined("scale"),
+            joined("state"),
+            joined("back"),
+            (
+                max(p.bound for p in parts),
+                max(p.dir_bound for p in parts),
+                max(p.scale_bound for p in parts),
+            ),
+        )
+
+
+class _Seen:
+    """The (face, tie set) keys met so far on one level."""
+
+    def __init__(self) -> None:
+        self.keys = np.zeros(0, dtype=Int)
+        self.wide: set[bytes] = set()
+
+    def fresh(self, keys: np.ndarray) -> np.ndarray:
+        """Indices of the first occurrence of each key not met before; records them."""
+        if keys.ndim == 2:  # rows of (face, sorted ties)
+            out = []
+            for i, row in enumerate(keys):
+                b = row.tobytes()
+                if b not in self.wide:
+                    self.wide.add(b)
+                    out.append(i)
+            return np.array(out, dtype=np.int64)
+        uniq, first = np.unique(keys, return_index=True)
+        if len(self.keys):
+            pos = np.minimum(np.searchsorted(self.keys, uniq), len(self.keys) - 1)
+            new = self.keys[pos] != uniq
+            uniq, first = uniq[new], first[new]
+            self.keys = np.sort(np.concatenate([self.keys, uniq]))
+        else:
+            self.keys = uniq
+        return np.sort(first)
 
 
 class Engine:
@@ -95,119 +269,122 @@ class Engine:
             raise Unsupported("ξ out of range for the int64 engine")
         self.rows = config.N + 1
         self.r = config.r
-        coords = np.array(config.coordinate_index, dtype=np.int64)
-        exps = np.array(config.exponents, dtype=Int).reshape(self.rows, self.r)
-        self.coords, self.exps = coords, exps
+        self.n = fan.ambient_dim
+        self.coords = np.array(config.coordinate_index, dtype=np.int64)
+        self.exps = np.array(config.exponents, dtype=Int).reshape(self.rows, self.r)
         self.xi = np.array(xi, dtype=Int)
-        lineality = np.array(fan.lineality, dtype=Int).reshape(len(fan.lineality), fan.ambient_dim)
-        rays = np.array(fan.rays, dtype=Int).reshape(len(fan.rays), fan.ambient_dim)
-        self.levels: list[_Level] = []
-        for lvl in fan.face_lattice().arrays:
-            count = len(lvl)
-            basis = np.concatenate(
-                [np.broadcast_to(lineality, (count, *lineality.shape)), rays[lvl.basis]], axis=1
-            )  # (F, g, n): the rows span the face
-            a_w = basis[:, :, coords].transpose(0, 2, 1)  # (F, R, g): A_G = Φ·B_G^T
-            a = np.concatenate([a_w, np.broadcast_to(exps, (count, *exps.shape))], axis=2)
-            h_w = _matmul(lvl.normals, basis.transpose(0, 2, 1))  # (F, f_max, g)
-            h = np.zeros((count, h_w.shape[1], a.shape[2]), dtype=Int)
-            h[:, :, : h_w.shape[2]] = h_w
-            self.levels.append(
-                _Level(np.ascontiguousarray(a), h, lvl.facets, np.ascontiguousarray(basis))
-            )
+        self.lineality = np.array(fan.lineality, dtype=Int).reshape(len(fan.lineality), self.n)
+        self.all_rays = np.array(fan.rays, dtype=Int).reshape(len(fan.rays), self.n)
+        lattice = fan.face_lattice()
+        self.arrays = lattice.arrays
+        # the levels depend on the fan only: computed once per face lattice
+        cached: tuple[Any, np.ndarray, list[_Level]] | None = fan._cache.get("batched levels")
+        if cached is None or cached[0] is not lattice:
+            lin_basis, prim = _primitive_modulo_lineality(self.lineality, self.all_rays)
+            levels = [
+                _level(lvl, len(below), prim)
+                for lvl, below in zip(self.arrays[1:], self.arrays[:-1], strict=True)
+            ]
+            cached = (lattice, lin_basis, levels)
+            fan._cache["batched levels"] = cached
+        _, self.lin_basis, self.levels = cached
 
-    def _apply(self, lvl: _Level, faces: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """A_G z for stacks of faces and columns z (k, m, c), without gathering A_G.
+    # ------------------------------------------------------------------ the start
 
-        A_G z = Φ(B_G^T z_w, z_s): the w-part moves to R^n, then each row (i, a) reads
-        coordinate i and adds ⟨a, z_s⟩.
+    def _start(self, start: tuple[int, ...]) -> _Points | None:
+        """The state of the vertex ``start`` of P for the lineality face, computed with flint.
+
+        In the basis Λ of the lineality space (times I_r), A = Φ·(Λ ⊕ I_r) and adj = adj A[T]
+        (sign made so that det > 0): D = A·adj, W = Λᵀ·adj_w, z = adj·ξ_T = det·v, S = A·z −
+        det·ξ, Z = Λᵀ·z_w.
         """
-        g = lvl.basis.shape[1]
-        w = _matmul(lvl.basis[faces].transpose(0, 2, 1), z[:, :g], lvl.b_bound)  # (k, n, c)
-        out = w[:, self.coords, :]
-        if self.r:
-            out = out + _matmul(self.exps[None], z[:, g:])
-        if _bound(out) >= 2**62:
-            raise Unsupported("int64 products could overflow")
-        return out
+        import flint
 
-    # ------------------------------------------------------------------ vertices
-
-    def _vertices(self, lvl: _Level, faces: np.ndarray, ties: np.ndarray, whole: bool):
-        """Solve the tie sets; keep those in relint G.  Returns the kept items' data."""
-        m = ties.shape[1]
-        mats = lvl.a[faces[:, None], ties]  # (k, m, m)
-        fm = mats.astype(np.float64)
-        det_f = np.linalg.det(fm)
-        det = np.rint(det_f).astype(Int)
-        # A singular tie set reached by a walk means Φ is not injective on span(G) × R^r (in
-        # an injective face every walk ends at a basis); such a face contributes nothing.
-        regular = det != 0
-        if not regular.all():
-            _verify_singular(mats[~regular])
-            faces, ties, mats, fm, det, det_f = (
-                faces[regular],
-                ties[regular],
-                mats[regular],
-                fm[regular],
-                det[regular],
-                det_f[regular],
-            )
-        inv = np.linalg.inv(fm)
-        adj = np.rint(inv * det_f[:, None, None]).astype(Int)
-        eye = np.eye(m, dtype=Int)[None] * det[:, None, None]
-        if not np.array_equal(_matmul(mats, adj, lvl.a_bound), eye):
-            raise Unsupported("adjugate verification failed")
-        sign = np.sign(det)
-        det = det * sign
-        adj = adj * sign[:, None, None]
-        z = _matmul(adj, self.xi[ties][:, :, None])[:, :, 0]  # (k, m): z = adj ξ_T / det
-        keep = np.ones(len(faces), dtype=bool)
-        if not whole:
-            hz = _matmul_sign(lvl.h[faces], z[:, :, None], lvl.h_bound)[:, :, 0]  # (k, f)
-            mask = lvl.facets[faces] >= 0
-            if np.any((hz == 0) & mask):
-                raise NotGenericBatch("a point lies on a wall of the fan")
-            keep = np.all((hz > 0) | ~mask, axis=1)
-        az = self._apply(lvl, faces, z[:, :, None])[:, :, 0]
-        if _bound(az) >= 2**61 or _bound(det) * XI_BOUND >= 2**61:
-            raise Unsupported("slacks could overflow")
-        slack = az - det[:, None] * self.xi[None, :]
-        tied = np.zeros_like(slack, dtype=bool)
-        np.put_along_axis(tied, ties, True, axis=1)
-        if np.any(slack[tied] != 0):
-            raise Unsupported("tie rows are not tight")
-        if np.any((slack <= 0) & ~tied):
-            if np.any((slack == 0) & ~tied):
+        lin = self.lin_basis
+        g = len(lin)
+        m = g + self.r
+        a = np.concatenate([lin.T[self.coords], self.exps], axis=1).astype(object)
+        ties = list(start)
+        square: Any = flint.fmpz_mat(m, m, [int(x) for x in a[ties].ravel()])
+        det = int(square.det())
+        if det == 0:  # Φ is not injective on the lineality space × R^r: nothing to find
+            return None
+        inv: Any = square.inv()
+        sign = 1 if det > 0 else -1
+        entries = [[sign * det * inv[i, k] for k in range(m)] for i in range(m)]
+        if any(x.q != 1 for row in entries for x in row):
+            raise Unsupported("internal: an adjugate is not integral")
+        adj: Any = np.array([[int(x.p) for x in row] for row in entries], dtype=Int).astype(object)
+        det = abs(det)
+        rates = a @ adj  # (R, m)
+        w_dirs = lin.T.astype(object) @ adj[:g]  # (n, m)
+        z = adj @ self.xi[ties].astype(object)
+        slack = a @ z - det * self.xi.astype(object)
+        w = lin.T.astype(object) @ z[:g]
+        tied = np.zeros(self.rows, dtype=bool)
+        tied[ties] = True
+        if np.any(slack[tied] != 0) or np.any(rates[ties] != det * np.eye(m, dtype=object)):
+            raise Unsupported("the start vertex does not verify")
+        if np.any(slack[~tied] <= 0):
+            if np.any(slack[~tied] == 0):
                 raise NotGenericBatch("degenerate vertex")
-            raise Unsupported("infeasible vertex")
-        return faces, ties, keep, det, adj, slack
+            raise Unsupported("infeasible start vertex")
+        top = np.concatenate([slack[:, None], rates], axis=1)
+        bottom = np.concatenate([w[:, None], w_dirs], axis=1)
+        state = np.concatenate([top, bottom]).T  # (1 + m, R + n)
+        return _Points(
+            np.zeros(1, dtype=np.int64),
+            np.array([ties], dtype=np.int64),
+            np.array([det], dtype=Int),
+            np.ascontiguousarray(_to_int64(state))[None],
+            np.full(1, -1, dtype=np.int64),
+        )
 
-    # ------------------------------------------------------------------ ratio tests
+    # ------------------------------------------------------------------ building blocks
+
+    def _keys(
+        self, faces: np.ndarray, ties: np.ndarray, which: np.ndarray | None = None
+    ) -> np.ndarray:
+        """One int64 per (face, tie set): face·2^R + Σ 2^t, or rows (face, sorted T).
+
+        With ``which``, the tie sets are ``ties[which]`` (computed once per row of ``ties``).
+        """
+        if not len(faces):
+            return np.zeros(0, dtype=Int)
+        if self.rows + int(faces.max()).bit_length() <= 62:
+            mask = np.bitwise_or.reduce(np.left_shift(np.int64(1), ties), axis=1)
+            return (faces << self.rows) | (mask if which is None else mask[which])
+        rows = np.sort(ties, axis=1)
+        return np.concatenate([faces[:, None], rows if which is None else rows[which]], axis=1)
 
     @staticmethod
     def _ratio_test(slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
-        """For each (item, direction) the row j minimising slack_j / −rate_j.
+        """For each (item, direction) the row j minimising slack_j / −rate_j over rate_j < 0.
 
-        ``slack`` (k, R), ``rates`` (k, R, d); a positive factor common to an item's slacks
-        (its determinant) does not change the minimiser.  Returns (k, d), −1 for a ray.
-        Rows with rate ≥ 0 never block.  Ties are decided exactly; an exact tie raises.
+        ``slack`` (k, R) ≥ 0, zero exactly on the tie rows, where the rates are ≥ 0; ``rates``
+        (k, d, R).  A positive factor common to an item's slacks and rates (its scale) does not
+        change the minimiser.  Returns (k, d), −1 for a ray.
+
+        Floating point proposes the row maximising −rate_j / max(slack_j, 1), which is > 0
+        exactly on the blocking rows (the tie rows give ≤ 0).  Each value carries a relative
+        error of a few 2^−53, so a proposal is certain when no other row comes within the
+        relative MARGIN of it; otherwise the near rows are compared exactly with Python
+        integers, and an exact tie raises NotGenericBatch.
         """
-        blocking = rates < 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(
-                blocking, slack[:, :, None].astype(np.float64) / (-rates.astype(np.float64)), np.inf
-            )
-        best = np.argmin(t, axis=1)  # (k, d)
-        t_best = np.take_along_axis(t, best[:, None, :], axis=1)[:, 0, :]
-        near = (t <= t_best[:, None, :] * (1 + MARGIN)) & blocking
-        counts = near.sum(axis=1)
-        result = np.where(np.isfinite(t_best), best, -1)
-        for i, p in zip(*np.nonzero(counts > 1), strict=True):
-            rows = np.nonzero(near[i, :, p])[0]
+        inv = -1.0 / np.maximum(slack, 1)  # (k, R)
+        speed = rates * inv[:, None, :]  # (k, d, R)
+        best = np.argmax(speed, axis=2)  # (k, d)
+        top = np.take_along_axis(speed, best[:, :, None], axis=2)[:, :, 0]
+        blocked = top > 0
+        result = np.where(blocked, best, -1)
+        threshold = np.where(blocked, top * (1 - MARGIN), np.inf)
+        near = speed >= threshold[:, :, None]
+        for i, p in zip(*np.nonzero(np.count_nonzero(near, axis=2) > 1), strict=True):
             winner, value = -1, None
-            for j in rows:  # exact comparison of slack_j / −rate_j (denominator common)
-                num, den = int(slack[i, j]), -int(rates[i, j, p])
+            for j in np.nonzero(near[i, p])[0]:  # exact: slack_j / −rate_j, rate_j < 0
+                num, den = int(slack[i, j]), -int(rates[i, p, j])
+                if den <= 0:
+                    continue
                 if value is None or num * value[1] < value[0] * den:
                     winner, value = int(j), (num, den)
                 elif num * value[1] == value[0] * den:
@@ -215,158 +392,360 @@ class Engine:
             result[i, p] = winner
         return result
 
+    def _inside(
+        self,
+        lvl: _Level,
+        faces: np.ndarray,
+        a: np.ndarray,
+        z: np.ndarray,
+        s_j: np.ndarray,
+        w_p: np.ndarray,
+        bounds: tuple[int, int],
+    ) -> np.ndarray:
+        """Whether w = a·z + s_j·w_p (a positive multiple of w(v')) lies in relint G.
+
+        ``bounds`` = (bound on |a| and |w_p|, bound on |z| and |s_j|).
+        """
+        b_dir, b_big = bounds
+        if _fits((2, b_dir, b_big, lvl.normals_bound, self.n)):
+            w = a[:, None] * z + s_j[:, None] * w_p
+            hz = np.matmul(lvl.normals[faces], w[:, :, None])[:, :, 0]
+        else:
+            w = a.astype(object)[:, None] * z.astype(object) + s_j.astype(object)[:, None] * w_p
+            hz = np.sign(_exact_matmul(lvl.normals[faces], w[:, :, None])[:, :, 0]).astype(Int)
+        mask = lvl.facets[faces] >= 0
+        if np.any((hz == 0) & mask):
+            raise NotGenericBatch("a point lies on a wall of the fan")
+        return np.all((hz > 0) | ~mask, axis=1)
+
+    @staticmethod
+    def _pivot(
+        state: np.ndarray,
+        scale: np.ndarray,
+        p: np.ndarray,
+        j: np.ndarray,
+        bounds: tuple[int, int, int],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The breadth-first step M' = (a·M + M[:, p+1] ⊗ u) / c of the module docstring.
+
+        ``bounds`` = (max |M|, max |M[:, 1:]|, max c) over the items.  Returns (M', c' = a).
+        """
+        ar = np.arange(len(state))
+        col = state[ar, p + 1]  # (k, R+n): the direction d_p
+        u = state[ar, :, j]  # (k, 1+m): row j (a copy)
+        a = -u[ar, p + 1]
+        if np.any(a <= 0):
+            raise Unsupported("internal: a pivot on a non-blocking row")
+        u[ar, p + 1] -= scale
+        b_all, b_dir, b_scale = bounds
+        if _fits((b_dir, b_all), (b_dir, b_all + b_scale)):
+            num = a[:, None, None] * state + u[:, :, None] * col[:, None, :]
+            return _exact_divide(num, scale), a
+        num = (
+            a.astype(object)[:, None, None] * state.astype(object)
+            + u.astype(object)[:, :, None] * col.astype(object)[:, None, :]
+        )
+        d = scale.astype(object)[:, None, None]
+        new = num // d
+        if np.any(new * d != num):
+            raise Unsupported("internal: a rank-one update is not integral")
+        return _to_int64(new), a
+
+    def _check_slacks(self, state: np.ndarray, m: int) -> None:
+        """The m tie rows have slack 0 and the others positive (else ξ is not generic)."""
+        slack = state[:, 0, : self.rows]
+        if np.any(slack < 0):
+            raise Unsupported("internal: an infeasible vertex")
+        if np.any(np.count_nonzero(slack == 0, axis=1) != m):
+            raise NotGenericBatch("degenerate vertex")
+
     # ------------------------------------------------------------------ levels
 
     def run(
         self, start: tuple[int, ...], progress: Callable[[int, int], None] | None = None
     ) -> list[tuple[int, tuple[int, ...], int]]:
-        """All (top face index, T, det in the face basis) with the point in relint σ."""
-        n_levels = len(self.levels)
+        """All (top face index, T, |det A_σ[T]| in the face basis) with the point in relint σ."""
+        n_levels = len(self.arrays)
+        first = self._start(start)
+        if first is None:
+            return []
         # V of the lineality face (every vertex of P), then level by level upwards
+        seen = _Seen()
         points = self._search(
-            self.levels[0],
-            np.zeros(1, dtype=np.int64),
-            np.array([start], dtype=np.int64),
-            whole=True,
+            None, first.take(seen.fresh(self._keys(first.faces, first.ties))), seen
         )
-        for j, lvl in enumerate(self.levels[1:], start=2):
+        for j, lvl in enumerate(self.levels, start=2):
             if progress is not None:
                 progress(j - 1, n_levels)
-            faces, ties = self._enter(lvl, points)
-            points = self._search(lvl, faces, ties, whole=False)
+            seen = _Seen()
+            points = self._search(lvl, self._enter(lvl, points, seen), seen)
         if progress is not None:
             progress(n_levels, n_levels)
-        faces, ties, det, _ = points
-        return [
-            (int(f), tuple(int(x) for x in t), int(d))
-            for f, t, d in zip(faces, ties, det, strict=True)
-        ]
+        return self._top_terms(points)
 
-    def _enter(self, lvl: _Level, points) -> tuple[np.ndarray, np.ndarray]:
-        """Walk from the points of V(F) on each facet F of each face G into G."""
-        p_faces, p_ties, p_det, p_slack = points
-        if len(p_faces) == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros((0, lvl.a.shape[2]), dtype=np.int64)
-        order = np.argsort(p_faces, kind="stable")
-        p_faces, p_ties, p_det, p_slack = (
-            p_faces[order],
-            p_ties[order],
-            p_det[order],
-            p_slack[order],
+    def _top_terms(self, points: _Points) -> list[tuple[int, tuple[int, ...], int]]:
+        """(σ, sorted T, |det A_σ[T]|), A_σ = Φ·(B_σ ⊕ I_r), B_σ = lineality + rays[basis]."""
+        import flint
+
+        top = self.arrays[-1]
+        out = []
+        for face, ties in zip(points.faces, points.ties, strict=True):
+            basis = np.concatenate([self.lineality, self.all_rays[top.basis[face]]])
+            a = np.concatenate([basis.T[self.coords], self.exps], axis=1)
+            tied = tuple(sorted(int(t) for t in ties))
+            m = a.shape[1]
+            det = flint.fmpz_mat(m, m, [int(x) for x in a[list(tied)].ravel()]).det()
+            if det == 0:
+                raise Unsupported("internal: a singular vertex")
+            out.append((int(face), tied, abs(int(det))))
+        return out
+
+    def _enter(self, lvl: _Level, points: _Points, seen: _Seen) -> _Points:
+        """Walk from the points of V(F) on each facet F of each face G into G.
+
+        Points are grouped by the number of cofaces they walk into (padded to a power of two;
+        a zero ray gives zero rates, a ray), so that the walks from one point into all its
+        cofaces take one product: δ = c_F·[Φ(ρ, 0); ρ] − M_F[:, 1:]·ρ[i(T)] for the K rays, where
+        Φ(ρ, 0) = ρ[i] (row j reads coordinate i(j)), and the n bottom rows only where the walk
+        stops.
+        """
+        rows, n = self.rows, self.n
+        m_f = points.ties.shape[1]
+        empty = _Points(
+            np.zeros(0, dtype=np.int64),
+            np.zeros((0, m_f + 1), dtype=np.int64),
+            np.zeros(0, dtype=Int),
+            np.zeros((0, m_f + 2, rows + n), dtype=Int),
+            np.zeros(0, dtype=np.int64),
         )
-        starts = np.searchsorted(p_faces, np.arange(p_faces.max() + 2))
-        m = lvl.a.shape[2]
-        facets = lvl.facets
-        valid = (facets >= 0) & (facets < len(starts) - 1)
-        f_safe = np.where(valid, facets, 0)
-        counts = np.where(
-            valid, starts[np.minimum(f_safe + 1, len(starts) - 1)] - starts[f_safe], 0
+        if len(points) == 0:
+            return empty
+        # all (point, coface) pairs, by point, less the through-edges (module docstring)
+        cof_first = lvl.cof_start[points.faces]
+        cof_counts = lvl.cof_start[points.faces + 1] - cof_first
+        pt_all = np.repeat(np.arange(len(points)), cof_counts)
+        offset = np.arange(len(pt_all)) - np.repeat(np.cumsum(cof_counts) - cof_counts, cof_counts)
+        pair_all = cof_first[pt_all] + offset
+        single = _unique_mask(self._keys(lvl.cof_face[pair_all], points.ties, pt_all))
+        pairs = pair_all[single]  # still sorted by point
+        counts = np.bincount(pt_all[single], minlength=len(points))
+        first = np.cumsum(counts) - counts
+        # bucket widths: exact up to 8, then powers of two (padding wastes < half)
+        widths = np.where(
+            counts > 8, 1 << np.ceil(np.log2(np.maximum(counts, 1))).astype(Int), counts
         )
-        g_idx, q_idx = np.nonzero(counts)
-        if len(g_idx) == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros((0, m), dtype=np.int64)
-        reps = counts[g_idx, q_idx]
-        g_arr = np.repeat(g_idx, reps)
-        q_arr = np.repeat(q_idx, reps)
-        first = np.repeat(starts[facets[g_idx, q_idx]], reps)
-        offset = np.arange(len(g_arr)) - np.repeat(np.cumsum(reps) - reps, reps)
-        p_arr = first + offset
-        ties = p_ties[p_arr]  # (k, m-1)
-        # The edge direction d spans ker A_G[T] and points into G: solve [A_G[T]; h_F] d = e_m
-        # for the facet functional h_F, i.e. d = last column of adj, oriented by det's sign.
-        square = np.concatenate(
-            [lvl.a[g_arr[:, None], ties], lvl.h[g_arr, q_arr][:, None, :]], axis=1
-        )  # (k, m, m)
-        fm = square.astype(np.float64)
-        det_f = np.linalg.det(fm)
-        det = np.rint(det_f).astype(Int)
-        regular = det != 0
-        if not regular.all():
-            # h_F·d = 0 on the kernel: the edge runs in the wall (ξ not generic), or the tie
-            # rows have rank < m − 1 (Φ not injective on span(G) × R^r: G contributes nothing)
-            _verify_singular(square[~regular])
-            ranks = np.linalg.matrix_rank(
-                lvl.a[g_arr[~regular][:, None], ties[~regular]].astype(np.float64)
-            )
-            if np.any(ranks == m - 1):
-                raise NotGenericBatch("an edge runs inside a wall")
-            g_arr, p_arr, ties, square, fm, det, det_f = (
-                g_arr[regular],
-                p_arr[regular],
-                ties[regular],
-                square[regular],
-                fm[regular],
-                det[regular],
-                det_f[regular],
-            )
-        d = np.rint(np.linalg.inv(fm)[:, :, -1] * det_f[:, None]).astype(Int)
-        target = np.zeros((len(d), m), dtype=Int)
-        target[:, -1] = det
-        bound = max(lvl.a_bound, lvl.h_bound)
-        if not np.array_equal(_matmul(square, d[:, :, None], bound)[:, :, 0], target):
-            raise Unsupported("edge direction verification failed")
-        d = d * np.sign(det)[:, None]
-        rates = self._apply(lvl, g_arr, d[:, :, None])  # (k, R, 1)
-        # slack at p is p_slack / p_det; the common positive factor does not change the order
-        j_star = self._ratio_test(p_slack[p_arr], rates)[:, 0]
-        hit = j_star >= 0
-        new = np.concatenate([ties[hit], j_star[hit][:, None]], axis=1)
-        return g_arr[hit], np.sort(new, axis=1)
 
-    def _search(self, lvl: _Level, faces: np.ndarray, ties: np.ndarray, whole: bool):
-        """Breadth-first search over the vertices of P_G in relint G, all faces at once."""
-        m = lvl.a.shape[2]
-        seen: set[bytes] = set()
-        out_f, out_t, out_d, out_s = [], [], [], []
+        b_psi = points.scale_bound + m_f * points.dir_bound
+        if not _fits((n, b_psi, lvl.rays_bound)):
+            raise Unsupported("entering directions could overflow")
+        b_delta = n * b_psi * lvl.rays_bound
+        b_big = points.bound
+        hits: list[tuple[np.ndarray, ...]] = []
+        for pad in np.unique(widths[widths > 0]):
+            group = np.nonzero(widths == pad)[0]
+            for sl in _chunks(len(group), max(1, 4 * CHUNK // int(pad))):
+                idx = group[sl]
+                st = points.state[idx]
+                scale = points.scale[idx]
+                slot = np.arange(pad)
+                valid = slot[None, :] < counts[idx][:, None]
+                pair = pairs[np.where(valid, first[idx][:, None] + slot[None, :], 0)]  # (k, pad)
+                rho = np.where(valid[:, :, None], lvl.cof_rays[pair], 0)  # (k, pad, n)
+                cidx = self.coords[points.ties[idx]]  # (k, m_F): the coordinates of T
+                rho_t = np.take_along_axis(rho, cidx[:, None, :], axis=2)  # Φ(ρ)_T
+                rates = scale[:, None, None] * rho[:, :, self.coords] - np.matmul(
+                    rho_t, st[:, 1:, :rows]
+                )  # (k, pad, R): the top of δ
+                j = self._ratio_test(st[:, 0, :rows], rates)  # (k, pad)
+                hi, hs = np.nonzero(j >= 0)
+                w_part = (
+                    scale[hi, None] * rho[hi, hs]
+                    - np.matmul(rho_t[hi, hs][:, None, :], st[hi, 1:, rows:])[:, 0]
+                )  # (h, n): the bottom of δ, for the walks that stop
+                delta = np.concatenate([rates[hi, hs], w_part], axis=1)
+                hits.append((idx[hi], pair[hi, hs], j[hi, hs], delta))
+        if not hits:
+            return empty
+        pt, pair, j, delta = (np.concatenate([h[c] for h in hits]) for c in range(4))
+        g = lvl.cof_face[pair]
+        ties = np.concatenate([points.ties[pt], j[:, None]], axis=1)
+        fresh = seen.fresh(self._keys(g, ties))
+        pt, pair, j, delta, g, ties = (x[fresh] for x in (pt, pair, j, delta, g, ties))
+        # Every walk left after the through-edges ends in relint G (module docstring); the
+        # exact test is kept, for the walls (NotGenericBatch) and as a check of that argument.
+        inside = self._inside(
+            lvl,
+            g,
+            -delta[np.arange(len(g)), j],
+            points.state[pt, 0, rows:],
+            points.state[pt, 0, j],
+            delta[:, rows:],
+            (b_delta, b_big),
+        )
+        if not np.all(inside):
+            raise Unsupported("internal: an entering walk left its face")
+        # the step into G: [M_F | δ] pivoted on (row j, column m_F + 1), divided by c_F·q
+        if not _fits((b_delta, b_big), (b_big, b_delta), (points.scale_bound, b_delta)):
+            raise Unsupported("an entering step could overflow")
+        states, scales = [], []
+        for sl in _chunks(len(g)):
+            st = points.state[pt[sl]]  # (k, m_F + 1, R + n)
+            d = delta[sl]
+            ar = np.arange(len(d))
+            a = -d[ar, j[sl]]
+            scale = points.scale[pt[sl]]
+            num = np.empty((len(d), m_f + 2, rows + n), dtype=Int)
+            head = num[:, : m_f + 1]
+            np.multiply(st, a[:, None, None], out=head)
+            head += st[ar, :, j[sl]][:, :, None] * d[:, None, :]
+            np.multiply(d, -scale[:, None], out=num[:, m_f + 1])
+            index = lvl.cof_index[pair[sl]]
+            new = _exact_divide(num, scale * index)
+            self._check_slacks(new, m_f + 1)
+            states.append(new)
+            scales.append(_exact_divide(a, index))
+        return _Points(
+            g, ties, np.concatenate(scales), np.concatenate(states), np.full(len(g), m_f)
+        )
 
-        def fresh(f: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            if len(f) == 0:
-                return f, t
-            keys = np.concatenate([f[:, None], t], axis=1)
-            keys = np.unique(keys, axis=0)
-            mask = np.array([k.tobytes() not in seen for k in keys], dtype=bool)
-            keys = keys[mask]
-            seen.update(k.tobytes() for k in keys)
-            return keys[:, 0], keys[:, 1:]
+    def _search(self, lvl: _Level | None, points: _Points, seen: _Seen) -> _Points:
+        """Breadth-first search over the vertices of P_G in relint G, all faces at once.
 
-        faces, ties = fresh(faces.astype(np.int64), ties.astype(np.int64))
-        while len(faces):
-            faces, ties, keep, det, adj, slack = self._vertices(lvl, faces, ties, whole)
-            faces, ties, det, adj, slack = (
-                faces[keep],
-                ties[keep],
-                det[keep],
-                adj[keep],
-                slack[keep],
-            )
-            out_f.append(faces)
-            out_t.append(ties)
-            out_d.append(det)
-            out_s.append(slack)
-            if len(faces) == 0:
+        ``lvl`` None is the lineality face (every vertex counts).  ``points`` are recorded in
+        ``seen`` already.
+        """
+        rows = self.rows
+        out = [points]
+        while len(points):
+            m = points.ties.shape[1]
+            cand = []
+            for sl in _chunks(len(points)):
+                st = points.state[sl]
+                j_star = self._ratio_test(st[:, 0, :rows], st[:, 1:, :rows])  # (k, m)
+                back = points.back[sl]
+                has_back = np.nonzero(back >= 0)[0]
+                j_star[has_back, back[has_back]] = -1
+                i_idx, p_idx = np.nonzero(j_star >= 0)
+                cand.append((i_idx + sl.start, p_idx, j_star[i_idx, p_idx]))
+            i_idx, p_idx, j_idx = (np.concatenate([c[x] for c in cand]) for x in range(3))
+            ties = points.ties[i_idx]
+            ties[np.arange(len(i_idx)), p_idx] = j_idx
+            fresh = seen.fresh(self._keys(points.faces[i_idx], ties))
+            i_idx, p_idx, j_idx, ties = i_idx[fresh], p_idx[fresh], j_idx[fresh], ties[fresh]
+            if lvl is not None:
+                inside = self._inside(
+                    lvl,
+                    points.faces[i_idx],
+                    -points.state[i_idx, p_idx + 1, j_idx],
+                    points.state[i_idx, 0, rows:],
+                    points.state[i_idx, 0, j_idx],
+                    points.state[i_idx, p_idx + 1, rows:],
+                    (points.dir_bound, points.bound),
+                )
+                i_idx, p_idx, j_idx, ties = (x[inside] for x in (i_idx, p_idx, j_idx, ties))
+            if len(i_idx) == 0:
                 break
-            rates = self._apply(lvl, faces, adj)  # (k, R, m): column p leaves ties[:, p]
-            j_star = self._ratio_test(slack, rates)  # (k, m)
-            i_idx, p_idx = np.nonzero(j_star >= 0)
-            nxt = ties[i_idx].copy()
-            nxt[np.arange(len(i_idx)), p_idx] = j_star[i_idx, p_idx]
-            faces, ties = fresh(faces[i_idx], np.sort(nxt, axis=1))
-        if not out_f:
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, np.zeros((0, m), dtype=np.int64), empty, np.zeros((0, self.rows), Int)
-        return (
-            np.concatenate(out_f),
-            np.concatenate(out_t),
-            np.concatenate(out_d),
-            np.concatenate(out_s),
-        )
+            states, scales = [], []
+            bounds = (points.bound, points.dir_bound, points.scale_bound)
+            for sl in _chunks(len(i_idx)):
+                i = i_idx[sl]
+                new, scale = self._pivot(
+                    points.state[i], points.scale[i], p_idx[sl], j_idx[sl], bounds
+                )
+                self._check_slacks(new, m)
+                states.append(new)
+                scales.append(scale)
+            points = _Points(
+                points.faces[i_idx], ties, np.concatenate(scales), np.concatenate(states), p_idx
+            )
+            out.append(points)
+        return _Points.concat(out)
 
 
-def _verify_singular(mats: np.ndarray) -> None:
-    """Confirm exactly that tie sets whose float determinant rounds to 0 are singular."""
+def _unique_mask(keys: np.ndarray) -> np.ndarray:
+    """Which keys (int64, or rows) occur once; a key occurring three times is refused."""
+    if keys.ndim == 2:
+        _, inverse, multiplicity = np.unique(keys, return_inverse=True, return_counts=True, axis=0)
+        if np.any(multiplicity > 2):
+            raise Unsupported("internal: a line meets the boundary of a cone three times")
+        return np.asarray(multiplicity[inverse.reshape(-1)] == 1)
+    order = np.argsort(keys)
+    ordered = keys[order]
+    same = ordered[1:] == ordered[:-1]  # same[i]: positions i and i + 1 agree
+    if np.any(same[1:] & same[:-1]):
+        raise Unsupported("internal: a line meets the boundary of a cone three times")
+    repeated = np.zeros(len(keys), dtype=bool)
+    repeated[1:] |= same
+    repeated[:-1] |= same
+    single = np.empty(len(keys), dtype=bool)
+    single[order] = ~repeated
+    return single
+
+
+def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
+    """Per (face G, facet p): the entering ray ρ and the divisor q of the module docstring."""
+    valid_rays = lvl.rays >= 0
+    g_rays = prim_rays[np.where(valid_rays, lvl.rays, 0)]  # (F, r_max, n)
+    h = _matmul(lvl.normals, g_rays.transpose(0, 2, 1))  # (F, f_max, r_max): h_p(ray)
+    h = np.where(valid_rays[:, None, :], h, 0)
+    valid = lvl.facets >= 0
+    if np.any(h < 0) or np.any(valid & ~np.any(h > 0, axis=2)):
+        raise Unsupported("a facet normal is not positive on its face")
+    best = np.argmin(np.where(h > 0, h, np.iinfo(Int).max), axis=2)  # (F, f_max)
+    h_best = np.take_along_axis(h, best[:, :, None], axis=2)[:, :, 0]
+    content = np.maximum(np.gcd.reduce(h, axis=2), 1)
+    index = h_best // content
+    ray_idx = np.take_along_axis(np.where(valid_rays, lvl.rays, 0), best, axis=1)
+    # the pairs (G, p), listed by the facet facets[G, p]
+    g_idx, p_idx = np.nonzero(valid)
+    order = np.argsort(lvl.facets[g_idx, p_idx], kind="stable")
+    g_idx, p_idx = g_idx[order], p_idx[order]
+    start = np.searchsorted(lvl.facets[g_idx, p_idx], np.arange(n_below + 1))
+    return _Level(
+        lvl.normals,
+        lvl.facets,
+        g_idx,
+        start,
+        np.ascontiguousarray(prim_rays[ray_idx[g_idx, p_idx]]),
+        index[g_idx, p_idx],
+    )
+
+
+def _primitive_modulo_lineality(
+    lineality: np.ndarray, rays: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """A basis of Λ = span(lineality) ∩ Z^n, and each ray ρ replaced by ρ̂ with ρ ≡ t·ρ̂ mod Λ.
+
+    K (rows: a basis of the integer functionals vanishing on the lineality) maps Z^n onto
+    Z^{n−ℓ} with kernel Λ.  The Hermite form of [Kᵀ | I] is U·[Kᵀ | I] with U unimodular and
+    U·Kᵀ = [I; 0], so the first n − ℓ rows of U form Eᵀ with K·E = I, and the others a basis
+    of Λ.  For x = Kρ and t = gcd(x), ρ̂ = E·(x/t) is integral with Kρ̂ = x/t, so ρ − t·ρ̂ ∈ Λ:
+    the same ray of the fan (t > 0), primitive in Z^n / Λ.  Everything is checked exactly.
+    """
     import flint
 
-    for mat in mats:
-        m = mat.shape[0]
-        if flint.fmpz_mat(m, m, [int(x) for x in mat.ravel()]).det() != 0:
-            raise Unsupported("a determinant rounded to zero")
+    from tropdeg import lattice
+
+    n = lineality.shape[1]
+    k = np.array(lattice.integer_kernel([tuple(int(x) for x in v) for v in lineality], n))
+    k = k.reshape(-1, n).astype(Int)
+    q = len(k)
+    aug = np.concatenate([k.T, np.eye(n, dtype=Int)], axis=1)
+    h = np.array(flint.fmpz_mat([[int(x) for x in row] for row in aug]).hnf().tolist())
+    h = h.astype(object)
+    if q and not np.array_equal(h[:q, :q], np.eye(q, dtype=object)):
+        raise Unsupported("internal: the lineality quotient has no integral section")
+    e = h[:q, q:].T.astype(Int)  # (n, n − ℓ)
+    lin = h[q:, q:].astype(Int)  # (ℓ, n)
+    if not (np.array_equal(k @ e, np.eye(q, dtype=Int)) and not np.any(k @ lin.T)):
+        raise Unsupported("internal: the lineality quotient does not verify")
+    if not len(rays):
+        return lin, rays
+    x = rays @ k.T  # (rays, n − ℓ)
+    t = np.gcd.reduce(x, axis=1)
+    if np.any(t <= 0):
+        raise Unsupported("internal: a ray lies in the lineality space")
+    prim = (x // t[:, None]) @ e.T
+    if np.any((prim @ k.T) * t[:, None] != x):
+        raise Unsupported("internal: a primitive ray does not verify")
+    return lin, prim
