@@ -15,6 +15,8 @@ computed lazily and cached on the instance.
 
 from __future__ import annotations
 
+import base64
+import binascii
 import enum
 import re
 from collections import Counter
@@ -532,23 +534,28 @@ class LevelArrays:
         return int(self.rays.shape[0])
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            name: {"shape": list(a.shape), "data": a.ravel().tolist()}
-            for name, a in (
-                ("rays", self.rays),
-                ("basis", self.basis),
-                ("facets", self.facets),
-                ("normals", self.normals),
-            )
-        }
+        """Each array as its shape and the base64 of its little-endian int32 bytes."""
+        out = {}
+        for name in _ARRAY_NAMES:
+            a = getattr(self, name)
+            if a.size and int(np.abs(a).max()) >= 2**31:
+                raise FanError(f"face lattice entry too large for the cache format ({name})")
+            data = base64.b64encode(a.astype("<i4").tobytes()).decode("ascii")
+            out[name] = {"shape": list(a.shape), "int32": data}
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LevelArrays:
         arrays = {}
-        for name in ("rays", "basis", "facets", "normals"):
+        for name in _ARRAY_NAMES:
             item = data[name]
-            arrays[name] = np.array(item["data"], dtype=np.int64).reshape(item["shape"])
+            raw = base64.b64decode(item["int32"], validate=True)
+            flat = np.frombuffer(raw, dtype="<i4").astype(np.int64)
+            arrays[name] = flat.reshape(item["shape"])
         return cls(**arrays)
+
+
+_ARRAY_NAMES = ("rays", "basis", "facets", "normals")
 
 
 class FaceLattice:
@@ -646,7 +653,7 @@ class FaceLattice:
     def from_dict(cls, data: list[dict[str, Any]]) -> FaceLattice:
         try:
             return cls([LevelArrays.from_dict(lvl) for lvl in data])
-        except (TypeError, ValueError, KeyError) as exc:
+        except (TypeError, ValueError, KeyError, binascii.Error) as exc:
             raise FanError(f"malformed face lattice: {exc}") from None
 
     def f_vector(self) -> tuple[int, ...]:
