@@ -10,7 +10,15 @@ import pytest
 
 from tropdeg.cli import build_parser, main
 
-COMMANDS = [["degree"], ["fan"], ["config"], ["config", "radial"], ["config", "show"], ["ideal"]]
+COMMANDS = [
+    ["degree"],
+    ["fan"],
+    ["chow"],
+    ["config"],
+    ["config", "radial"],
+    ["config", "show"],
+    ["ideal"],
+]
 
 
 def _subparsers(parser):
@@ -148,3 +156,11 @@ def test_ideal_of_a_distortion_and_its_model_file(tmp_path, user_cache, capsys):
 def test_mingens_needs_a_configuration(capsys):
     assert main(["ideal", "--model", "F", "--mingens"]) == 2
     assert "--u" in capsys.readouterr().err
+
+
+def test_chow_polytope_summary_and_support(capsys):
+    assert main(["chow", "--model", "F", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["n_vertices"] == 6 and data["coordinate_sum"] == 24
+    assert main(["chow", "--model", "Gp", "--u", "examples/table1_v.json", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["degree"] == 23

@@ -48,6 +48,12 @@ EPILOG_CONFIG = """examples:
   tropdeg config show examples/table2.json --model E
 """
 
+EPILOG_CHOW = """examples:
+  tropdeg chow --model E
+  tropdeg chow --model Gp --u examples/table1_v.json    # the face that u selects
+  tropdeg chow --model F --json
+"""
+
 EPILOG_IDEAL = """examples:
   tropdeg ideal --model F --u examples/table1_u.json          # Example 1.1
   tropdeg ideal --model Gp --u examples/table1_v.json --mingens
@@ -161,6 +167,24 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model(q)
     q.add_argument("--json", action="store_true", help="print the canonical JSON")
     q.set_defaults(run=cmd_config_show)
+
+    p = sub.add_parser(
+        "chow",
+        help="the Chow polytope Ch(X) and its completeness certificate",
+        epilog=EPILOG_CHOW,
+        description="Ch(X) from the cache: deg X_[u] = max over Ch(X) of u·w (Theorem 3.2).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_model(p)
+    p.add_argument(
+        "--u",
+        metavar="FILE",
+        type=Path,
+        help="a one-parameter configuration of initial segments: print its degree (the "
+        "support function) and the vertices of Ch(X) that attain it",
+    )
+    p.add_argument("--json", action="store_true", help="print the polytope as JSON")
+    p.set_defaults(run=cmd_chow)
 
     p = sub.add_parser(
         "ideal",
@@ -308,6 +332,44 @@ def cmd_config_show(args: argparse.Namespace) -> int:
         f"ambient     P^{cfg.N}",
         f"coordinates {' '.join(cfg.distorted_names())}",
     ]
+    _emit(args, data, lines)
+    return 0
+
+
+def cmd_chow(args: argparse.Namespace) -> int:
+    from tropdeg.chambers import chow_polytope
+    from tropdeg.chow import initial_segments
+
+    model = resolve_model(args.model)
+    poly = chow_polytope(model.name)
+    data = poly.to_json()
+    lines = [
+        f"Chow polytope of {poly.model} in R^{len(poly.variables)} "
+        f"(coordinate sum {poly.coordinate_sum} = deg X · (dim X + 1))",
+        f"dimension   {poly.dim}",
+        f"vertices    {len(poly.vertices)}",
+        f"f-vector    ({', '.join(map(str, poly.f_vector))})",
+        f"facets      {len(poly.facets)}, each confirmed by the vertex oracle "
+        f"({len(poly.certificate)} certificate entries)",
+        f"computed    {poly.provenance.get('date', '?')}, "
+        f"{poly.provenance.get('oracle_calls', '?')} oracle calls",
+    ]
+    if args.u is not None:
+        u = initial_segments(load_configuration(args.u, model.variables))
+        best = poly.maximisers(u)
+        data = {
+            "model": poly.model,
+            "u": list(u),
+            "degree": poly.support(u),
+            "maximisers": [list(v) for v in best],
+        }
+        lines = [
+            f"deg {poly.model}_[u] = max over Ch(X) of u·w = {poly.support(u)}",
+            f"attained at {len(best)} vertex(es) of Ch({poly.model}):",
+        ]
+        lines += [f"  {list(v)}" for v in best[:10]]
+        if len(best) > 10:
+            lines.append(f"  ... and {len(best) - 10} more")
     _emit(args, data, lines)
     return 0
 
