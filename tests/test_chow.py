@@ -124,3 +124,16 @@ def test_proposition_3_1_is_attained_in_general_position(user_cache):
 def test_table_2_by_proposition_4_2(name, expected):
     """Theorem 3.10 for v, then Theorem 3.2 for w: Table 2 without the tropical engine."""
     assert tropdeg.degree(name, radial(1, 1), method="chow").degree == expected
+
+
+@pytest.mark.gfan
+def test_the_chow_point_is_a_vertex_of_the_cached_chow_polytope():
+    from tropdeg.chambers import chow_polytope
+
+    for name in ("E", "Gp"):
+        result = tropdeg.degree(name, U, method="chow")
+        assert result.chow_point in set(chow_polytope(name).vertices)
+        assert (
+            sum(a * b for a, b in zip((0, 0, 1, 0, 0, 1, 1, 1, 2), result.chow_point, strict=True))
+            == result.degree
+        )

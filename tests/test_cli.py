@@ -11,6 +11,7 @@ import pytest
 from tropdeg.cli import build_parser, main
 
 COMMANDS = [
+    ["landscape"],
     ["degree"],
     ["fan"],
     ["chow"],
@@ -164,3 +165,32 @@ def test_chow_polytope_summary_and_support(capsys):
     assert data["n_vertices"] == 6 and data["coordinate_sum"] == 24
     assert main(["chow", "--model", "Gp", "--u", "examples/table1_v.json", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["degree"] == 23
+
+
+def test_landscape_pieces(capsys):
+    argv = [
+        "landscape",
+        "--model",
+        "G",
+        "--family",
+        "examples/family_cameras.json",
+        "--p",
+        "0:4",
+        "--q",
+        "0:4",
+        "--method",
+        "support",
+        "--workers",
+        "1",
+        "--json",
+    ]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    formulas = sorted(piece["formula"] for piece in data["pieces"])
+    assert len(formulas) == 2 and all("31" in f and "37" in f for f in formulas)
+
+
+def test_landscape_rejects_a_bad_interval(capsys):
+    argv = ["landscape", "--model", "G", "--family", "examples/family_cameras.json", "--p", "4:0"]
+    assert main(argv) == 2
+    assert "empty" in capsys.readouterr().err

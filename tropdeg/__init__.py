@@ -18,6 +18,16 @@ from tropdeg.variety import TropicalVariety, tropical_variety
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str) -> object:
+    """``tropdeg.landscape`` and ``tropdeg.chow_polytope``, imported on first use."""
+    if name in ("landscape", "chow_polytope"):
+        from tropdeg import chambers
+
+        return getattr(chambers, name)
+    raise AttributeError(f"module 'tropdeg' has no attribute {name!r}")
+
+
 __all__ = [
     "Configuration",
     "DegreeResult",
@@ -26,7 +36,9 @@ __all__ = [
     "TropicalVariety",
     "__version__",
     "builtin_model",
+    "chow_polytope",
     "degree",
+    "landscape",
     "load_configuration",
     "load_model",
     "parse_configuration",

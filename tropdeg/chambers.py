@@ -1064,14 +1064,17 @@ def landscape(
 
     For one-parameter families of a built-in model with a cached Chow polytope, every fitted
     piece is matched with an exact piece of :func:`certified_pieces` (a mismatch raises
-    MethodError), and gets its inequalities and vertex.
+    MethodError), and gets its inequalities and vertex.  Grid points where the family distorts
+    no coordinate (such as p = q = 0 for u = (…, p, …, q, …)) are left out.
     """
     t0 = time.perf_counter()
     mdl = builtin_model(model) if isinstance(model, str) else model
     fam = parse_family(family, mdl.variables)
-    points = _grid_points(grid)
-    for p, q in points:
-        fam.at(p, q)  # validate every point before starting the pool
+    # validate every point before starting the pool; a point where no coordinate is
+    # distorted at all has dim X_[u] < dim X + r and is left out of the landscape
+    points = [pt for pt in _grid_points(grid) if any(any(a) for a in fam.at(*pt).exponents)]
+    if not points:
+        raise ConfigError("the family distorts no coordinate at any grid point")
     if method == "support" and not fam.is_one_parameter:
         raise MethodError("method 'support' needs a one-parameter family of initial segments")
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)

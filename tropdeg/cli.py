@@ -19,7 +19,7 @@ from tropdeg import __version__
 from tropdeg.cache import atomic_write_bytes
 from tropdeg.config import load_configuration, radial
 from tropdeg.degree import METHODS, DegreeResult, degree
-from tropdeg.errors import MethodError, TropdegError
+from tropdeg.errors import ConfigError, MethodError, TropdegError
 from tropdeg.variety import describe, resolve_model, tropical_variety
 
 CAMERA_MODELS_HELP = (
@@ -52,6 +52,15 @@ EPILOG_CHOW = """examples:
   tropdeg chow --model E
   tropdeg chow --model Gp --u examples/table1_v.json    # the face that u selects
   tropdeg chow --model F --json
+"""
+
+EPILOG_LANDSCAPE = """examples:
+  tropdeg landscape --model G --family examples/family_cameras.json --p 0:10 --q 0:10
+  tropdeg landscape --model F --family fam.json --p 0:6 --method chow --json
+
+A family is a configuration whose exponents are affine in p and q, e.g.
+  {"u": {"x13": "p", "x23": "p", "x31": "q", "x32": "q", "x33": "p+q"}}
+  {"parameters": ["l1", "l2"], "sets": {"x33": [[0, 0], ["p", "q"]]}}
 """
 
 EPILOG_IDEAL = """examples:
@@ -187,6 +196,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_chow)
 
     p = sub.add_parser(
+        "landscape",
+        help="the degree over a family of configurations, split into linear pieces",
+        epilog=EPILOG_LANDSCAPE,
+        description="Degree chambers (Theorem 3.2, Corollary 4.5) over a grid of (p, q).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_model(p)
+    p.add_argument(
+        "--family",
+        metavar="FILE",
+        type=Path,
+        required=True,
+        help="JSON configuration with exponents affine in p and q",
+    )
+    p.add_argument("--p", metavar="A:B", required=True, help="p ranges over A..B (inclusive)")
+    p.add_argument("--q", metavar="A:B", default="0:0", help="q ranges over A..B (default 0:0)")
+    p.add_argument(
+        "--method",
+        choices=("tropical", "chow", "support"),
+        default="tropical",
+        help="how each degree is computed (support: the cached Chow polytope)",
+    )
+    p.add_argument("--workers", type=int, help="processes for the sweep (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print the pieces as JSON")
+    p.set_defaults(run=cmd_landscape)
+
+    p = sub.add_parser(
         "ideal",
         help="the generators of the ideal of X",
         epilog=EPILOG_IDEAL,
@@ -262,6 +298,8 @@ def cmd_degree(args: argparse.Namespace) -> int:
         f"method      {_describe_method(result)}",
         f"time        {result.seconds:.3f} s",
     ]
+    if result.chow_point:
+        lines.append(f"Chow point  {list(result.chow_point)} (the vertex of Ch(X) that u selects)")
     for part in result.parts:
         lines.append(f"  {part.method:<9} degree {part.degree} in {part.seconds:.3f} s")
     _emit(args, data, lines)
@@ -371,6 +409,33 @@ def cmd_chow(args: argparse.Namespace) -> int:
         if len(best) > 10:
             lines.append(f"  ... and {len(best) - 10} more")
     _emit(args, data, lines)
+    return 0
+
+
+def _interval(text: str, name: str) -> range:
+    try:
+        low, high = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"--{name} {text!r}: give an integer interval like 0:10") from None
+    if high < low:
+        raise ConfigError(f"--{name} {text!r}: the interval is empty")
+    return range(low, high + 1)
+
+
+def cmd_landscape(args: argparse.Namespace) -> int:
+    from tropdeg.chambers import landscape, parse_family
+
+    model = resolve_model(args.model)
+    try:
+        family_data = json.loads(args.family.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read family file {args.family}: {exc.strerror}") from None
+    except ValueError as exc:
+        raise ConfigError(f"{args.family}: malformed JSON ({exc})") from None
+    family = parse_family(family_data, model.variables)
+    grid = (_interval(args.p, "p"), _interval(args.q, "q"))
+    result = landscape(model, family, grid, method=args.method, workers=args.workers)
+    _emit(args, result.to_json(), [result.table()])
     return 0
 
 

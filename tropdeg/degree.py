@@ -48,6 +48,8 @@ class DegreeResult:
     counts: tuple[IntersectionCount, ...] = field(repr=False)
     # For method "all": each method's own result, in the order they ran.
     parts: tuple[DegreeResult, ...] = field(default=(), repr=False)
+    # For method "chow" with one parameter: the vertex of Ch(X) that u selects (Theorem 3.2).
+    chow_point: tuple[int, ...] | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -62,6 +64,7 @@ class DegreeResult:
             "bound_attained": None if self.bound is None else self.bound == self.degree,
             "method": self.method,
             "seconds": round(self.seconds, 4),
+            **({"chow_point": list(self.chow_point)} if self.chow_point else {}),
             **(
                 {
                     "methods": {
@@ -216,8 +219,10 @@ def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float
     from tropdeg.chow import chow_degree
     from tropdeg.ideals import iterated_degree
 
+    point: tuple[int, ...] | None = None
     if cfg.is_one_parameter_initial_segments():
-        degree = chow_degree(variety.model, cfg).degree
+        result = chow_degree(variety.model, cfg)
+        degree, point = result.degree, result.chow_point or None
     else:
         degree = iterated_degree(variety.model, cfg)
     return DegreeResult(
@@ -231,6 +236,7 @@ def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float
         method="chow",
         seconds=time.perf_counter() - start,
         counts=(),
+        chow_point=point,
     )
 
 
