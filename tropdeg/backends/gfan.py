@@ -15,20 +15,16 @@ its tropical fans live in R^n with the all-ones vector in the lineality space (`
 
 from __future__ import annotations
 
-import os
 import re
-import shutil
-import signal
-import subprocess
 import sys
 import sysconfig
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import util as _importlib_util
 from pathlib import Path
 
+from tropdeg.backends import process
 from tropdeg.errors import ToolError
 
 __all__ = [
@@ -56,8 +52,6 @@ INSTALL_HINT = (
     "or set TROPDEG_GFAN to the gfan binary"
 )
 
-_found: str | None = None
-
 
 def _wheel_candidates() -> list[Path]:
     """Where the passagemath-gfan wheel may have put a ``gfan`` executable."""
@@ -73,36 +67,17 @@ def _wheel_candidates() -> list[Path]:
     return out
 
 
+_TOOL = process.Tool("gfan", "TROPDEG_GFAN", "gfan", INSTALL_HINT, candidates=_wheel_candidates)
+
+
 def find_gfan(refresh: bool = False) -> str:
     """Path of the gfan binary (cached); raises :class:`ToolError` with install hints."""
-    global _found
-    if _found is not None and not refresh:
-        return _found
-    env = os.environ.get("TROPDEG_GFAN")
-    if env:
-        path = shutil.which(env)
-        if path is None:
-            raise ToolError(
-                f"gfan not found: TROPDEG_GFAN={env} is not an executable; {INSTALL_HINT}"
-            )
-        _found = path
-        return path
-    path = shutil.which("gfan")
-    if path is None:
-        for cand in _wheel_candidates():
-            if cand.is_file() and os.access(cand, os.X_OK):
-                path = str(cand)
-                break
-    if path is None:
-        raise ToolError(f"gfan not found on PATH; {INSTALL_HINT}")
-    _found = path
-    return path
+    return _TOOL.path(refresh)
 
 
 def clear_cache() -> None:
     """Forget the located binary (after changing TROPDEG_GFAN or PATH)."""
-    global _found
-    _found = None
+    _TOOL.clear()
 
 
 def _command_line(args: Sequence[str]) -> str:
@@ -122,68 +97,18 @@ def run(
     :class:`ToolError` is raised.  A KeyboardInterrupt kills gfan (its whole process group)
     before it propagates.
     """
-    binary = find_gfan()
-    cmd = [binary, *args]
-    try:
-        proc = subprocess.Popen(
-            cmd,
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            start_new_session=True,
-        )
-    except OSError as exc:
-        raise ToolError(f"cannot start {binary}: {exc.strerror}; {INSTALL_HINT}") from None
-    err_lines: list[str] = []
-    out_chunks: list[str] = []
-
-    def pump_err() -> None:
-        assert proc.stderr is not None
-        for line in proc.stderr:
-            err_lines.append(line.rstrip("\n"))
-            if progress is not None:
-                progress(line.rstrip("\n"))
-
-    def pump_out() -> None:
-        assert proc.stdout is not None
-        out_chunks.append(proc.stdout.read())
-
-    def feed() -> None:
-        assert proc.stdin is not None
-        try:
-            proc.stdin.write(input_text)
-            proc.stdin.close()
-        except BrokenPipeError:
-            pass
-
-    threads = [threading.Thread(target=f, daemon=True) for f in (pump_err, pump_out, feed)]
-    for t in threads:
-        t.start()
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        _kill(proc)
-        raise ToolError(f"'{_command_line(args)}' timed out after {timeout} s") from None
-    except KeyboardInterrupt:
-        _kill(proc)
-        raise
-    for t in threads:
-        t.join()
-    if proc.returncode != 0:
-        first = next((ln for ln in err_lines if ln.strip()), "(no stderr)")
-        raise ToolError(
-            f"'{_command_line(args)}' failed with exit code {proc.returncode}: {first.strip()}"
-        )
-    return "".join(out_chunks)
-
-
-def _kill(proc: subprocess.Popen[str]) -> None:
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        proc.kill()
-    proc.wait()
+    done = process.run(
+        _TOOL,
+        args,
+        shown=_command_line(args),
+        stdin_text=input_text,
+        timeout=timeout,
+        on_stderr_line=progress,
+        error_line=lambda err, _out: next(
+            (ln.strip() for ln in err.splitlines() if ln.strip()), "(no stderr)"
+        ),
+    )
+    return done.stdout
 
 
 @dataclass(frozen=True)

@@ -16,18 +16,9 @@ the first error ends M2 with a nonzero exit code instead of entering the debugge
 
 from __future__ import annotations
 
-import os
-import re
-import shutil
-import signal
-import subprocess
-import tempfile
-import threading
-import time
 from dataclasses import dataclass
-from pathlib import Path
 
-from tropdeg.errors import ToolError
+from tropdeg.backends import process
 
 __all__ = [
     "INSTALL_HINT",
@@ -45,34 +36,19 @@ INSTALL_HINT = (
     "systems), or set TROPDEG_M2 to the M2 binary"
 )
 
-_found: str | None = None
+_TOOL = process.Tool("Macaulay2", "TROPDEG_M2", "M2", INSTALL_HINT, on_path_name="Macaulay2 (M2)")
 _version: str | None = None
 
 
 def find_m2(refresh: bool = False) -> str:
     """Path of the ``M2`` binary (cached); raises :class:`ToolError` with the install hint."""
-    global _found
-    if _found is not None and not refresh:
-        return _found
-    env = os.environ.get("TROPDEG_M2")
-    if env:
-        path = shutil.which(env)
-        if path is None:
-            raise ToolError(
-                f"Macaulay2 not found: TROPDEG_M2={env} is not an executable; {INSTALL_HINT}"
-            )
-    else:
-        path = shutil.which("M2")
-        if path is None:
-            raise ToolError(f"Macaulay2 (M2) not found on PATH; {INSTALL_HINT}")
-    _found = path
-    return path
+    return _TOOL.path(refresh)
 
 
 def clear_cache() -> None:
     """Forget the located binary and its version (after changing TROPDEG_M2 or PATH)."""
-    global _found, _version
-    _found = None
+    global _version
+    _TOOL.clear()
     _version = None
 
 
@@ -91,89 +67,26 @@ class M2Run:
         return " ".join(self.command)
 
 
-def _kill(proc: subprocess.Popen[str]) -> None:
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        proc.kill()
-    proc.wait()
-
-
-def _first_error(stderr: str, stdout: str) -> str:
-    """The most telling line of a failed run: the first ``error:`` line, else the first line."""
-    lines = [ln.strip() for ln in (stderr + "\n" + stdout).splitlines() if ln.strip()]
-    for ln in lines:
-        if "error:" in ln:
-            return ln[ln.index("error:") :]
-    return lines[0] if lines else "(no output)"
-
-
 def run_script(script: str, timeout: float | None = None, name: str = "tropdeg") -> M2Run:
     """Run ``M2 --script FILE`` on ``script`` (written to a temporary file) and return the run.
 
     Raises a one-line :class:`ToolError` on a nonzero exit (with the command and M2's first
     error line) or after ``timeout`` seconds.  A KeyboardInterrupt kills M2 and propagates.
     """
-    binary = find_m2()
-    with tempfile.TemporaryDirectory(prefix="tropdeg-m2-") as tmp:
-        path = Path(tmp) / f"{name}.m2"
-        path.write_text(script, encoding="utf-8")
-        cmd = (binary, "--script", str(path))
-        start = time.monotonic()
-        try:
-            proc = subprocess.Popen(
-                cmd,
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-                start_new_session=True,
-                cwd=tmp,
-            )
-        except OSError as exc:
-            raise ToolError(f"cannot start {binary}: {exc.strerror}; {INSTALL_HINT}") from None
-        chunks: dict[str, str] = {}
-
-        def pump(key: str) -> None:
-            stream = proc.stdout if key == "out" else proc.stderr
-            assert stream is not None
-            chunks[key] = stream.read()
-
-        threads = [threading.Thread(target=pump, args=(k,), daemon=True) for k in ("out", "err")]
-        for t in threads:
-            t.start()
-        shown = f"M2 --script {name}.m2"
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            _kill(proc)
-            raise ToolError(f"'{shown}' timed out after {timeout} s") from None
-        except KeyboardInterrupt:
-            _kill(proc)
-            raise
-        for t in threads:
-            t.join()
-        seconds = time.monotonic() - start
-    out, err = chunks.get("out", ""), chunks.get("err", "")
-    if proc.returncode != 0:
-        raise ToolError(
-            f"'{shown}' failed with exit code {proc.returncode}: {_first_error(err, out)}"
-        )
-    return M2Run(cmd, script, out, err, seconds)
-
-
-_FIELD = re.compile(r"(\w+)=(\S+)")
+    done = process.run_script(
+        _TOOL,
+        script,
+        name=name,
+        suffix=".m2",
+        timeout=timeout,
+        error_line=process.first_line_with("error:"),
+    )
+    return M2Run(done.command, script, done.stdout, done.stderr, done.seconds)
 
 
 def parse_marked(run: M2Run, marker: str) -> dict[str, str]:
     """The ``key=value`` fields of the last stdout line that starts with ``marker``."""
-    lines = [ln.strip() for ln in run.stdout.splitlines() if ln.strip().startswith(marker)]
-    if not lines:
-        tail = run.stdout.strip().splitlines()[-1:] or ["(empty)"]
-        raise ToolError(
-            f"'{run.command_line}' printed no {marker} line; last stdout line: {tail[0][:200]}"
-        )
-    return dict(_FIELD.findall(lines[-1][len(marker) :]))
+    return process.parse_marked(run.stdout, marker, run.command_line)
 
 
 def version() -> str:

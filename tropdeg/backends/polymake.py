@@ -38,19 +38,11 @@ along a linear map, so callers build image fans themselves.
 
 from __future__ import annotations
 
-import os
-import re
-import shutil
-import signal
-import subprocess
-import tempfile
-import threading
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 from tropdeg import lattice
+from tropdeg.backends import process
 from tropdeg.errors import FanError, ToolError
 
 __all__ = [
@@ -73,34 +65,19 @@ INSTALL_HINT = (
 MARKER = "TROPDEG_ATINT"
 METHODS = ("intersect", "divisor")
 
-_found: str | None = None
+_TOOL = process.Tool("polymake", "TROPDEG_POLYMAKE", "polymake", INSTALL_HINT)
 _version: str | None = None
 
 
 def find_polymake(refresh: bool = False) -> str:
     """Path of the ``polymake`` binary (cached); raises :class:`ToolError` with the hint."""
-    global _found
-    if _found is not None and not refresh:
-        return _found
-    env = os.environ.get("TROPDEG_POLYMAKE")
-    if env:
-        path = shutil.which(env)
-        if path is None:
-            raise ToolError(
-                f"polymake not found: TROPDEG_POLYMAKE={env} is not an executable; {INSTALL_HINT}"
-            )
-    else:
-        path = shutil.which("polymake")
-        if path is None:
-            raise ToolError(f"polymake not found on PATH; {INSTALL_HINT}")
-    _found = path
-    return path
+    return _TOOL.path(refresh)
 
 
 def clear_cache() -> None:
     """Forget the located binary and its version (after changing TROPDEG_POLYMAKE or PATH)."""
-    global _found, _version
-    _found = None
+    global _version
+    _TOOL.clear()
     _version = None
 
 
@@ -119,23 +96,6 @@ class PolymakeRun:
         return " ".join(self.command)
 
 
-def _kill(proc: subprocess.Popen[str]) -> None:
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        proc.kill()
-    proc.wait()
-
-
-def _first_error(stderr: str, stdout: str) -> str:
-    """The most telling line of a failed run: the first ``ERROR:`` line, else the first line."""
-    lines = [ln.strip() for ln in (stderr + "\n" + stdout).splitlines() if ln.strip()]
-    for ln in lines:
-        if "ERROR:" in ln:
-            return ln[ln.index("ERROR:") :]
-    return lines[0] if lines else "(no output)"
-
-
 def run_script(script: str, timeout: float | None = None, name: str = "tropdeg") -> PolymakeRun:
     """Run ``polymake --script FILE`` on ``script`` (written to a temporary file).
 
@@ -143,66 +103,20 @@ def run_script(script: str, timeout: float | None = None, name: str = "tropdeg")
     first error line) or after ``timeout`` seconds.  A KeyboardInterrupt kills polymake and
     propagates.
     """
-    binary = find_polymake()
-    with tempfile.TemporaryDirectory(prefix="tropdeg-polymake-") as tmp:
-        path = Path(tmp) / f"{name}.pl"
-        path.write_text(script, encoding="utf-8")
-        cmd = (binary, "--script", str(path))
-        start = time.monotonic()
-        try:
-            proc = subprocess.Popen(
-                cmd,
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-                start_new_session=True,
-                cwd=tmp,
-            )
-        except OSError as exc:
-            raise ToolError(f"cannot start {binary}: {exc.strerror}; {INSTALL_HINT}") from None
-        chunks: dict[str, str] = {}
-
-        def pump(key: str) -> None:
-            stream = proc.stdout if key == "out" else proc.stderr
-            assert stream is not None
-            chunks[key] = stream.read()
-
-        threads = [threading.Thread(target=pump, args=(k,), daemon=True) for k in ("out", "err")]
-        for t in threads:
-            t.start()
-        shown = f"polymake --script {name}.pl"
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            _kill(proc)
-            raise ToolError(f"'{shown}' timed out after {timeout} s") from None
-        except KeyboardInterrupt:
-            _kill(proc)
-            raise
-        for t in threads:
-            t.join()
-        seconds = time.monotonic() - start
-    out, err = chunks.get("out", ""), chunks.get("err", "")
-    if proc.returncode != 0:
-        raise ToolError(
-            f"'{shown}' failed with exit code {proc.returncode}: {_first_error(err, out)}"
-        )
-    return PolymakeRun(cmd, script, out, err, seconds)
-
-
-_FIELD = re.compile(r"(\w+)=(\S+)")
+    done = process.run_script(
+        _TOOL,
+        script,
+        name=name,
+        suffix=".pl",
+        timeout=timeout,
+        error_line=process.first_line_with("ERROR:"),
+    )
+    return PolymakeRun(done.command, script, done.stdout, done.stderr, done.seconds)
 
 
 def parse_marked(run: PolymakeRun, marker: str = MARKER) -> dict[str, str]:
     """The ``key=value`` fields of the last stdout line that starts with ``marker``."""
-    lines = [ln.strip() for ln in run.stdout.splitlines() if ln.strip().startswith(marker)]
-    if not lines:
-        tail = run.stdout.strip().splitlines()[-1:] or ["(empty)"]
-        raise ToolError(
-            f"'{run.command_line}' printed no {marker} line; last stdout line: {tail[0][:200]}"
-        )
-    return dict(_FIELD.findall(lines[-1][len(marker) :]))
+    return process.parse_marked(run.stdout, marker, run.command_line)
 
 
 def version() -> str:

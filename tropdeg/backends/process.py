@@ -1,0 +1,215 @@
+"""What every runner shares: locate a binary once, and run it in a process group of its own.
+
+The runners (:mod:`~tropdeg.backends.gfan`, :mod:`~tropdeg.backends.macaulay2`,
+:mod:`~tropdeg.backends.polymake`) keep their own serialisation and parsing; this module
+holds the mechanics.  A missing binary, a failed start, a non-zero exit or a timeout becomes a
+one-line :class:`~tropdeg.errors.ToolError`; a timeout or a KeyboardInterrupt kills the whole
+process group (the tool and anything it spawned) before the exception propagates.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from tropdeg.errors import ToolError
+
+
+class Tool:
+    """An external program: found via an environment variable or PATH, once, then cached."""
+
+    def __init__(
+        self,
+        name: str,
+        env_var: str,
+        executable: str,
+        install_hint: str,
+        on_path_name: str | None = None,
+        candidates: Callable[[], list[Path]] | None = None,
+    ) -> None:
+        self.name = name
+        self.env_var = env_var
+        self.executable = executable
+        self.install_hint = install_hint
+        self.on_path_name = on_path_name or name
+        self.candidates = candidates
+        self._path: str | None = None
+
+    def path(self, refresh: bool = False) -> str:
+        """The binary's path; raises ToolError with the install hint when it is missing."""
+        if self._path is not None and not refresh:
+            return self._path
+        env = os.environ.get(self.env_var)
+        if env:
+            found = shutil.which(env)
+            if found is None:
+                raise ToolError(
+                    f"{self.name} not found: {self.env_var}={env} is not an executable; "
+                    f"{self.install_hint}"
+                )
+        else:
+            found = shutil.which(self.executable)
+            for candidate in self.candidates() if self.candidates and not found else []:
+                if candidate.is_file() and os.access(candidate, os.X_OK):
+                    found = str(candidate)
+                    break
+            if found is None:
+                raise ToolError(f"{self.on_path_name} not found on PATH; {self.install_hint}")
+        self._path = found
+        return found
+
+    def clear(self) -> None:
+        """Forget the located binary (after changing the environment variable or PATH)."""
+        self._path = None
+
+
+@dataclass(frozen=True)
+class Completed:
+    """A finished run: the command, its output streams and its wall-clock seconds."""
+
+    command: tuple[str, ...]
+    stdout: str
+    stderr: str
+    seconds: float
+
+
+def _kill(proc: subprocess.Popen[str]) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        proc.kill()
+    proc.wait()
+
+
+def run(
+    tool: Tool,
+    args: Sequence[str],
+    *,
+    shown: str,
+    stdin_text: str | None = None,
+    timeout: float | None = None,
+    cwd: str | None = None,
+    on_stderr_line: Callable[[str], None] | None = None,
+    error_line: Callable[[str, str], str],
+) -> Completed:
+    """Run ``tool args`` (``shown`` is how the command is named in messages).
+
+    ``stdin_text`` is fed on stdin (None: no stdin); stderr lines go to ``on_stderr_line`` as
+    they arrive.  A non-zero exit raises ToolError with ``error_line(stderr, stdout)``.
+    """
+    binary = tool.path()
+    cmd = (binary, *args)
+    start = time.monotonic()
+    try:
+        proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE if stdin_text is not None else subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+            cwd=cwd,
+        )
+    except OSError as exc:
+        raise ToolError(f"cannot start {binary}: {exc.strerror}; {tool.install_hint}") from None
+    out_chunks: list[str] = []
+    err_lines: list[str] = []
+
+    def pump_out() -> None:
+        assert proc.stdout is not None
+        out_chunks.append(proc.stdout.read())
+
+    def pump_err() -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            err_lines.append(line)
+            if on_stderr_line is not None:
+                on_stderr_line(line.rstrip("\n"))
+
+    def feed() -> None:
+        assert proc.stdin is not None
+        try:
+            proc.stdin.write(stdin_text or "")
+            proc.stdin.close()
+        except BrokenPipeError:
+            pass
+
+    workers = [pump_out, pump_err] + ([feed] if stdin_text is not None else [])
+    threads = [threading.Thread(target=f, daemon=True) for f in workers]
+    for t in threads:
+        t.start()
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _kill(proc)
+        raise ToolError(f"'{shown}' timed out after {timeout} s") from None
+    except KeyboardInterrupt:
+        _kill(proc)
+        raise
+    for t in threads:
+        t.join()
+    out, err = "".join(out_chunks), "".join(err_lines)
+    if proc.returncode != 0:
+        raise ToolError(
+            f"'{shown}' failed with exit code {proc.returncode}: {error_line(err, out)}"
+        )
+    return Completed(cmd, out, err, time.monotonic() - start)
+
+
+def run_script(
+    tool: Tool,
+    script: str,
+    *,
+    name: str,
+    suffix: str,
+    timeout: float | None,
+    error_line: Callable[[str, str], str],
+) -> Completed:
+    """Write ``script`` to a temporary folder and run ``tool --script FILE`` there."""
+    with tempfile.TemporaryDirectory(prefix=f"tropdeg-{tool.executable}-") as tmp:
+        path = Path(tmp) / f"{name}{suffix}"
+        path.write_text(script, encoding="utf-8")
+        return run(
+            tool,
+            ["--script", str(path)],
+            shown=f"{tool.executable} --script {name}{suffix}",
+            timeout=timeout,
+            cwd=tmp,
+            error_line=error_line,
+        )
+
+
+def first_line_with(marker: str) -> Callable[[str, str], str]:
+    """An ``error_line`` that picks the first line containing ``marker``, else the first line."""
+
+    def pick(stderr: str, stdout: str) -> str:
+        lines = [ln.strip() for ln in (stderr + "\n" + stdout).splitlines() if ln.strip()]
+        for ln in lines:
+            if marker in ln:
+                return ln[ln.index(marker) :]
+        return lines[0] if lines else "(no output)"
+
+    return pick
+
+
+_FIELD = re.compile(r"(\w+)=(\S+)")
+
+
+def parse_marked(stdout: str, marker: str, command_line: str) -> dict[str, str]:
+    """The ``key=value`` fields of the last stdout line that starts with ``marker``."""
+    lines = [ln.strip() for ln in stdout.splitlines() if ln.strip().startswith(marker)]
+    if not lines:
+        tail = stdout.strip().splitlines()[-1:] or ["(empty)"]
+        raise ToolError(
+            f"'{command_line}' printed no {marker} line; last stdout line: {tail[0][:200]}"
+        )
+    return dict(_FIELD.findall(lines[-1][len(marker) :]))
