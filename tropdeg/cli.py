@@ -86,12 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "degree",
         help="degree and dimension of X_[u]",
         epilog=EPILOG_DEGREE,
         description="Compute deg X_[u] by stable intersection (Theorem 4.4).",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_model(p)
     p.add_argument(
@@ -120,12 +120,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(run=cmd_degree)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "fan",
         help="summary of the tropical variety trop(X)",
         epilog=EPILOG_FAN,
         description="Print Table 4's numbers (in R^n/R1) and the provenance of trop(X).",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--model", help=CAMERA_MODELS_HELP)
@@ -133,12 +133,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=cmd_fan)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "config",
         help="build or check distortion configurations",
         epilog=EPILOG_CONFIG,
         description="Build configurations from camera models, or validate a file.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     csub = p.add_subparsers(dest="config_command", metavar="ACTION", required=True)
     q = csub.add_parser(
@@ -166,23 +166,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     q.add_argument("--out", type=Path, metavar="FILE", help="write the JSON here")
     q.set_defaults(run=cmd_config_radial)
-    q = csub.add_parser(
+    q = _command(
+        csub,
         "show",
         help="validate a configuration file and print it",
         epilog=EPILOG_CONFIG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     q.add_argument("file", type=Path)
     _add_model(q)
     q.add_argument("--json", action="store_true", help="print the canonical JSON")
     q.set_defaults(run=cmd_config_show)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "chow",
         help="the Chow polytope Ch(X) and its completeness certificate",
         epilog=EPILOG_CHOW,
         description="Ch(X) from the cache: deg X_[u] = max over Ch(X) of u·w (Theorem 3.2).",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_model(p)
     p.add_argument(
@@ -195,12 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the polytope as JSON")
     p.set_defaults(run=cmd_chow)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "landscape",
         help="the degree over a family of configurations, split into linear pieces",
         epilog=EPILOG_LANDSCAPE,
         description="Degree chambers (Theorem 3.2, Corollary 4.5) over a grid of (p, q).",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_model(p)
     p.add_argument(
@@ -222,12 +222,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the pieces as JSON")
     p.set_defaults(run=cmd_landscape)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "ideal",
         help="the generators of the ideal of X",
         epilog=EPILOG_IDEAL,
         description="Print the generators of I(X), or of I(X_[u]) by Theorem 3.10, by degree.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_model(p)
     p.add_argument(
@@ -250,6 +250,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print the generators as JSON")
     p.set_defaults(run=cmd_ideal)
+    return parser
+
+
+def _command(sub: Any, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+    """A subcommand whose help keeps the examples' line breaks."""
+    parser: argparse.ArgumentParser = sub.add_parser(
+        name, formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs
+    )
     return parser
 
 

@@ -183,17 +183,32 @@ def _tropical(
     raw = totals.pop()
     if raw % delta:
         raise MethodError(f"internal: raw count {raw} is not divisible by δ = {delta}")
+    return _result(variety, cfg, delta, raw // delta, "tropical", start, counts=counts)
+
+
+def _result(
+    variety: TropicalVariety,
+    cfg: Configuration,
+    delta: int,
+    degree: int,
+    method: str,
+    start: float,
+    counts: tuple[IntersectionCount, ...] = (),
+    chow_point: tuple[int, ...] | None = None,
+) -> DegreeResult:
+    """The DegreeResult of one method (dimension, ambient space and bound from X and u)."""
     return DegreeResult(
         model=variety.model.name,
         dim=variety.fan.dim - 1 + cfg.r,
         ambient=cfg.N,
-        degree=raw // delta,
+        degree=degree,
         delta=delta,
-        raw=raw,
+        raw=degree * delta,
         bound=proposition_3_1_bound(variety, cfg),
-        method="tropical",
+        method=method,
         seconds=time.perf_counter() - start,
         counts=counts,
+        chow_point=chow_point,
     )
 
 
@@ -225,19 +240,7 @@ def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float
         degree, point = result.degree, result.chow_point or None
     else:
         degree = iterated_degree(variety.model, cfg)
-    return DegreeResult(
-        model=variety.model.name,
-        dim=variety.fan.dim - 1 + cfg.r,
-        ambient=cfg.N,
-        degree=degree,
-        delta=delta,
-        raw=degree * delta,
-        bound=proposition_3_1_bound(variety, cfg),
-        method="chow",
-        seconds=time.perf_counter() - start,
-        counts=(),
-        chow_point=point,
-    )
+    return _result(variety, cfg, delta, degree, "chow", start, chow_point=point)
 
 
 def _section(
@@ -252,18 +255,7 @@ def _section(
 
     section_seeds = seeds if len(seeds) >= 2 else (seeds[0], seeds[0] + 1)
     degree = section_degree_checked(variety.model, cfg, delta, section_seeds)
-    return DegreeResult(
-        model=variety.model.name,
-        dim=variety.fan.dim - 1 + cfg.r,
-        ambient=cfg.N,
-        degree=degree,
-        delta=delta,
-        raw=degree * delta,
-        bound=proposition_3_1_bound(variety, cfg),
-        method="section",
-        seconds=time.perf_counter() - start,
-        counts=(),
-    )
+    return _result(variety, cfg, delta, degree, "section", start)
 
 
 def _as_configuration(
