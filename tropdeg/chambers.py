@@ -63,6 +63,7 @@ from typing import Any
 
 from tropdeg.config import Configuration, parse_configuration
 from tropdeg.errors import CacheError, ConfigError, MethodError, TropdegError
+from tropdeg.fan import permutation_group
 from tropdeg.models import Model, builtin_model
 
 __all__ = [
@@ -325,20 +326,7 @@ def symmetry_group(model: Model) -> tuple[Vector, ...]:
         gens = [tuple(g) for g in tropical_variety(model).provenance.get("symmetry_generators", [])]
     except TropdegError:
         gens = []
-    n = len(model.variables)
-    identity = tuple(range(n))
-    group = {identity}
-    frontier = [identity]
-    while frontier:
-        nxt = []
-        for g in frontier:
-            for s in gens:
-                h = tuple(g[s[i]] for i in range(n))
-                if h not in group:
-                    group.add(h)
-                    nxt.append(h)
-        frontier = nxt
-    return tuple(sorted(group))
+    return tuple(sorted(permutation_group(gens, len(model.variables))))
 
 
 def _act(g: Vector, v: Sequence[int]) -> Vector:

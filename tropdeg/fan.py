@@ -401,6 +401,22 @@ def _multiplicities(lines: list[str] | None, count: int) -> list[int]:
     return mults
 
 
+def permutation_group(generators: Sequence[Sequence[int]], n: int) -> set[tuple[int, ...]]:
+    """All products of the given permutations of range(n) (the group they generate)."""
+    group = {tuple(range(n))}
+    frontier = list(group)
+    while frontier:
+        nxt = []
+        for h in frontier:
+            for g in generators:
+                gh = tuple(g[h[i]] for i in range(n))
+                if gh not in group:
+                    group.add(gh)
+                    nxt.append(gh)
+        frontier = nxt
+    return group
+
+
 def _expand_orbits(
     ambient: int,
     rays: list[list[int]],
@@ -418,17 +434,7 @@ def _expand_orbits(
     for g in generators:
         if sorted(g) != list(range(ambient)):
             raise ValueError(f"SYMMETRY_GENERATORS ({g} is not a permutation)")
-    group = {tuple(range(ambient))}
-    frontier = list(group)
-    while frontier:
-        nxt = []
-        for h in frontier:
-            for g in generators:
-                gh = tuple(g[h[i]] for i in range(ambient))
-                if gh not in group:
-                    group.add(gh)
-                    nxt.append(gh)
-        frontier = nxt
+    group = permutation_group(generators, ambient)
     reduce = _reducer(ambient, lineality)
     index = {reduce(r): i for i, r in enumerate(rays)}
     seen: dict[tuple[int, ...], int] = {}
