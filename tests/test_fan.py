@@ -150,3 +150,14 @@ def test_symmetry_orbits_expand_to_the_full_fan():
         zip(full.maximal_cones, full.multiplicities, strict=True)
     )
     assert full == read_fan(builtin_fan_path("Gp")).fan
+
+
+def test_lattice_basis_is_a_saturated_basis_of_the_span():
+    from tropdeg import lattice
+
+    fan = read_fan(builtin_fan_path("G")).fan
+    for idx in (0, 100, 1379):
+        basis = fan.lattice_basis(idx)
+        gens = fan.cone_generators(fan.maximal_cones[idx])
+        assert len(basis) == fan.dim == lattice.rank([*basis, *gens], fan.ambient_dim)
+        assert lattice.lattice_index(basis, fan.ambient_dim) == 1

@@ -44,7 +44,6 @@ __all__ = [
     "MATRIX_VARIABLES",
     "Model",
     "builtin_model",
-    "check_prime_and_pure",
     "load_model",
     "model_from_equations",
 ]
@@ -322,17 +321,3 @@ def builtin_model(name: str) -> Model:
         choices = ", ".join(BUILTIN_NAMES)
         raise ModelError(f"unknown built-in model {name!r}; choose one of {choices}")
     return _BUILDERS[key]()
-
-
-def check_prime_and_pure(model: Model) -> None:
-    """Not available: gfan 0.6.2 has no primality or purity test.
-
-    gfan's ``_tropicaltraverse`` assumes a prime ideal (for a non-prime ideal with pure tropical
-    variety it returns one connected component).  The built-in models were checked prime in
-    Macaulay2 (``scripts/derive_G.m2`` for G and G'; E and F are classical).  For user models no
-    check is made; this function raises :class:`ModelError` to say so explicitly.
-    """
-    raise ModelError(
-        f"model {model.name!r}: primeness/purity cannot be checked with gfan; "
-        "check it in Macaulay2 (isPrime) before trusting the tropical variety"
-    )
