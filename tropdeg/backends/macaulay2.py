@@ -16,8 +16,6 @@ the first error ends M2 with a nonzero exit code instead of entering the debugge
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from tropdeg.backends import process
 
 __all__ = [
@@ -52,19 +50,8 @@ def clear_cache() -> None:
     _version = None
 
 
-@dataclass(frozen=True)
-class M2Run:
-    """One M2 invocation: the command line, the script, stdout, stderr and wall-clock seconds."""
-
-    command: tuple[str, ...]
-    script: str
-    stdout: str
-    stderr: str
-    seconds: float
-
-    @property
-    def command_line(self) -> str:
-        return " ".join(self.command)
+M2Run = process.Completed
+"""One M2 run: command, script, stdout, stderr and wall-clock seconds."""
 
 
 def run_script(script: str, timeout: float | None = None, name: str = "tropdeg") -> M2Run:
@@ -73,7 +60,7 @@ def run_script(script: str, timeout: float | None = None, name: str = "tropdeg")
     Raises a one-line :class:`ToolError` on a nonzero exit (with the command and M2's first
     error line) or after ``timeout`` seconds.  A KeyboardInterrupt kills M2 and propagates.
     """
-    done = process.run_script(
+    return process.run_script(
         _TOOL,
         script,
         name=name,
@@ -81,7 +68,6 @@ def run_script(script: str, timeout: float | None = None, name: str = "tropdeg")
         timeout=timeout,
         error_line=process.first_line_with("error:"),
     )
-    return M2Run(done.command, script, done.stdout, done.stderr, done.seconds)
 
 
 def parse_marked(run: M2Run, marker: str) -> dict[str, str]:

@@ -39,7 +39,6 @@ along a linear map, so callers build image fans themselves.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 from tropdeg import lattice
 from tropdeg.backends import process
@@ -81,19 +80,8 @@ def clear_cache() -> None:
     _version = None
 
 
-@dataclass(frozen=True)
-class PolymakeRun:
-    """One polymake invocation: command line, script, stdout, stderr and wall-clock seconds."""
-
-    command: tuple[str, ...]
-    script: str
-    stdout: str
-    stderr: str
-    seconds: float
-
-    @property
-    def command_line(self) -> str:
-        return " ".join(self.command)
+PolymakeRun = process.Completed
+"""One polymake run: command, script, stdout, stderr and wall-clock seconds."""
 
 
 def run_script(script: str, timeout: float | None = None, name: str = "tropdeg") -> PolymakeRun:
@@ -103,7 +91,7 @@ def run_script(script: str, timeout: float | None = None, name: str = "tropdeg")
     first error line) or after ``timeout`` seconds.  A KeyboardInterrupt kills polymake and
     propagates.
     """
-    done = process.run_script(
+    return process.run_script(
         _TOOL,
         script,
         name=name,
@@ -111,7 +99,6 @@ def run_script(script: str, timeout: float | None = None, name: str = "tropdeg")
         timeout=timeout,
         error_line=process.first_line_with("ERROR:"),
     )
-    return PolymakeRun(done.command, script, done.stdout, done.stderr, done.seconds)
 
 
 def parse_marked(run: PolymakeRun, marker: str = MARKER) -> dict[str, str]:

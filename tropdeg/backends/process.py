@@ -74,12 +74,18 @@ class Tool:
 
 @dataclass(frozen=True)
 class Completed:
-    """A finished run: the command, its output streams and its wall-clock seconds."""
+    """A finished run: the command, its output streams, its wall-clock seconds and, for
+    :func:`run_script`, the script it ran."""
 
     command: tuple[str, ...]
     stdout: str
     stderr: str
     seconds: float
+    script: str = ""
+
+    @property
+    def command_line(self) -> str:
+        return " ".join(self.command)
 
 
 def _kill(proc: subprocess.Popen[str]) -> None:
@@ -178,7 +184,7 @@ def run_script(
     with tempfile.TemporaryDirectory(prefix=f"tropdeg-{tool.executable}-") as tmp:
         path = Path(tmp) / f"{name}{suffix}"
         path.write_text(script, encoding="utf-8")
-        return run(
+        done = run(
             tool,
             ["--script", str(path)],
             shown=f"{tool.executable} --script {name}{suffix}",
@@ -186,6 +192,7 @@ def run_script(
             cwd=tmp,
             error_line=error_line,
         )
+    return Completed(done.command, done.stdout, done.stderr, done.seconds, script)
 
 
 def first_line_with(marker: str) -> Callable[[str, str], str]:
