@@ -168,3 +168,12 @@ def test_method_all_on_a_conic_divides_by_delta(user_cache):
     config = parse_configuration({"sets": {"x1": [[1]]}}, conic.variables)
     result = tropdeg.degree(conic, config, method="all")
     assert result.degree == 1 and result.delta == 2
+
+
+def test_one_translate_by_default_and_further_seeds_are_checks():
+    single = tropdeg.degree("E", radial(1, 1))
+    assert len(single.counts) == 1 and single.degree == 76
+    checked = tropdeg.degree("E", radial(1, 1), seeds=(1, 2, 3))
+    assert [c.total for c in checked.counts] == [76, 76, 76]
+    assert len({c.xi for c in checked.counts}) == 3
+    assert checked.counts[0] == single.counts[0]

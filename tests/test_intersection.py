@@ -10,7 +10,7 @@ import pytest
 
 from tropdeg import lattice
 from tropdeg.config import parse_configuration, radial
-from tropdeg.intersection import count
+from tropdeg.intersection import NotGeneric, count
 from tropdeg.models import MATRIX_VARIABLES
 from tropdeg.variety import tropical_variety
 
@@ -106,3 +106,22 @@ def test_no_distortion_on_the_whole_space():
     fan = tropical_variety("P8").fan
     config = parse_configuration({"sets": {}}, MATRIX_VARIABLES)
     assert count(fan, config, _xi(config, 1)).total == 1
+
+
+@pytest.mark.parametrize("engine", ["batched", "rational"])
+@pytest.mark.parametrize("special", ["zero", "constant", "ramp"])
+def test_special_translates_are_refused_not_counted(engine, special):
+    """A translate on a non-generic hyperplane makes some decision an exact zero: refused.
+
+    This is the half of the one-translate argument (module docstring) that a test can see:
+    the engines never return a count for ξ that made a sign vanish.
+    """
+    fan = tropical_variety("E").fan
+    config = radial(1, 1)
+    xi = {
+        "zero": [0] * (config.N + 1),
+        "constant": [7] * (config.N + 1),
+        "ramp": list(range(config.N + 1)),
+    }[special]
+    with pytest.raises(NotGeneric):
+        count(fan, config, xi, engine=engine)

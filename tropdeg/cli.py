@@ -108,8 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         type=int,
         nargs="+",
-        default=[1, 2],
-        help="seeds of the independent generic translates ξ (default: 1 2)",
+        default=[1],
+        help="seeds of the translates ξ; one finished count is certified generic, and more "
+        "seeds are independent checks that must agree (default: 1)",
     )
     p.add_argument(
         "--certificate",
@@ -316,6 +317,8 @@ def cmd_degree(args: argparse.Namespace) -> int:
 
 def _describe_method(result: DegreeResult) -> str:
     if result.method == "tropical":
+        if len(result.counts) == 1:
+            return "tropical: stable intersection, one translate (certified generic)"
         return f"tropical: stable intersection, {len(result.counts)} independent translates agree"
     if result.method == "chow":
         return "chow: Theorem 3.2, u · Chow point of in_{-u}(X)"

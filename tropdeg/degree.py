@@ -4,7 +4,9 @@ The tropical method (Theorem 4.4 and the stable intersection of :mod:`tropdeg.in
 
     deg X_[u] = (1/δ) · Σ_{(σ, T)} m_σ · |det A_σ[T]|,
 
-computed for two independent generic translates ξ, which must agree.  δ is the degree of
+computed for one translate ξ, which a finished run certifies generic (the lexicographic
+perturbation argument of :mod:`tropdeg.intersection`); further seeds give independent checks,
+which must agree.  δ is the degree of
 X × (C*)^r → X_[u] (:mod:`tropdeg.torus`).  The result also reports the Proposition 3.1 bound
 deg(X)·(u_c + … + u_n) when u is a one-parameter configuration of initial segments.
 """
@@ -110,7 +112,7 @@ def degree(
     config: Configuration | dict[str, Any] | None = None,
     *,
     method: str = "tropical",
-    seeds: tuple[int, ...] = (1, 2),
+    seeds: tuple[int, ...] = (1,),
     progress: Callable[[int, int], None] | None = None,
 ) -> DegreeResult:
     """deg X_[u] for a model (built-in name, user-file path or Model) and a configuration.
@@ -118,8 +120,8 @@ def degree(
     ``config`` may be a Configuration, a dict in the JSON file format, or None (no
     distortion, so the result is deg X).  Methods:
 
-    * ``"tropical"`` — stable intersection (Theorem 4.4); each seed gives an independent
-      generic ξ, and all counts must agree;
+    * ``"tropical"`` — stable intersection (Theorem 4.4) for the translate ξ drawn from each
+      seed; one finished count is certified generic, and all counts must agree;
     * ``"chow"`` — Theorem 3.2 for one parameter with initial segments: u · Chow point of
       in_{−u}(X), from a Gröbner basis (:mod:`tropdeg.chow`); for several parameters whose
       sets decompose (Proposition 4.2, e.g. order ideals), Theorem 3.10 builds I(X_[v]) and
@@ -173,6 +175,8 @@ def _tropical(
     start: float,
 ) -> DegreeResult:
     """Stable intersection for each seed's ξ; all counts must agree."""
+    if not seeds:
+        raise MethodError("the tropical method needs at least one seed for the translate ξ")
     counts = tuple(_count_with_seed(variety, cfg, seed, progress) for seed in seeds)
     totals = {c.total for c in counts}
     if len(totals) != 1:

@@ -29,6 +29,22 @@ each V(G) once per coface instead of re-walking the boundary of every cone.
 
 All arithmetic is exact (python-flint rationals).  A tie in a ratio test, or a point on a wall,
 means that ξ is not generic: :class:`NotGeneric` is raised and the caller draws another ξ.
+
+**One translate suffices (a lexicographic perturbation).**  Both engines decide only signs of
+linear forms in ξ whose coefficients depend on the combinatorial state alone: the slacks
+c·(Φ(v) − ξ)_j and the coordinates c·w(v) of a vertex v with tie set T are linear in ξ (v solves
+A_T z = ξ_T), a ratio comparison S_j/a_j < S_j'/a_j' is sign(S_j·a_j' − S_j'·a_j) with rates a
+that do not depend on ξ, and a relint test is the sign of h·w(v).  Every such sign is computed
+exactly, and a zero raises NotGeneric.  (Slacks need no separate check: a walk keeps its tie rows
+tight, a strict ratio test makes exactly one new row tight, and the start has every other slack
+positive, so every vertex met has exactly |T| zero slacks; :mod:`tropdeg.batched` also checks
+it.)  Let ξ(ε) = ξ + (ε, ε², …, ε^{N+1}).  A run that finishes has made finitely many decisions,
+all strict, so for every small ε > 0 the run for ξ(ε) makes the same decisions and returns the
+same terms (the determinants do not depend on ξ).  The translates that are not generic lie in a
+finite union of hyperplanes α·ξ = β, and α·ξ(ε) − β is a nonzero polynomial in ε for α ≠ 0,
+so ξ(ε) is generic for every small ε > 0.  Hence the terms of a finished run are the stable
+intersection for a generic translate: one ξ is a proof, and a second ξ is an independent check
+of the implementation, not of genericity.
 """
 
 from __future__ import annotations
