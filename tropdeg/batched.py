@@ -80,6 +80,7 @@ from typing import Any
 
 import numpy as np
 
+from tropdeg import native
 from tropdeg.config import Configuration
 from tropdeg.fan import Fan, LevelArrays
 
@@ -164,6 +165,84 @@ def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
         yield slice(lo, min(n, lo + size))
 
 
+# ---------------------------------------------------------------------- the C kernels
+# The same exact steps as the numpy code below them, in one pass each (tropdeg/_kernels.c,
+# loaded by tropdeg.native; used when built).  Arrays are int64 with a contiguous last axis;
+# strides are passed in elements.
+
+
+def _strides(a: np.ndarray) -> tuple[int, ...]:
+    if a.dtype != Int or a.strides[-1] != a.itemsize:
+        raise ValueError("internal: a kernel argument is not int64 with a contiguous last axis")
+    return tuple(x // a.itemsize for x in a.strides[:-1])
+
+
+def _check(code: int) -> None:
+    if code == native.TIE:
+        raise NotGenericBatch("tie in a ratio test")
+    if code == native.REMAINDER:
+        raise Unsupported("internal: an exact division leaves a remainder")
+    if code == native.OVERFLOW:
+        raise Unsupported("an int64 result overflows")
+
+
+def _c_ratio_test(lib: Any, slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    k, d, rows = rates.shape
+    out = np.empty((k, d), dtype=Int)
+    if k and d:
+        (s_item,), (r_item, r_dir) = _strides(slack), _strides(rates)
+        _check(
+            lib.ratio_test(
+                k,
+                d,
+                rows,
+                slack.ctypes.data,
+                s_item,
+                rates.ctypes.data,
+                r_item,
+                r_dir,
+                out.ctypes.data,
+            )
+        )
+    return out
+
+
+def _c_rank_one(
+    lib: Any,
+    idx: np.ndarray,
+    a: np.ndarray,
+    m: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    div: np.ndarray,
+    out: np.ndarray,
+    small: bool,
+) -> tuple[int, int]:
+    """out[i] = (a_i·M[idx_i] + u_i ⊗ v_i) / div_i, exactly (``rank_one`` in _kernels.c).
+
+    M (·, C, W), u (k, C), v (k, W), out (k, C', W) with C' ≥ C (columns C.. are left alone).
+    ``small``: |a·M| + |u·v| < 2^62 is known, so int64 suffices.  Returns the bounds max |out|
+    over column 0 and over the columns 1..C − 1.
+    """
+    k, cols = u.shape
+    width = m.shape[2]
+    bounds = np.zeros(2, dtype=Int)
+    if k:
+        idx, a, div = (np.ascontiguousarray(x, dtype=Int) for x in (idx, a, div))
+        (m_item, m_col), (u_item,), (v_item,) = _strides(m), _strides(u), _strides(v)
+        (o_item, o_col) = _strides(out)
+        if o_col != width or out.shape[0] != k:
+            raise ValueError("internal: the output of rank_one has the wrong layout")
+        _check(
+            lib.rank_one(
+                *(k, cols, width, idx.ctypes.data, a.ctypes.data, m.ctypes.data, m_item, m_col),
+                *(u.ctypes.data, u_item, v.ctypes.data, v_item, div.ctypes.data),
+                *(out.ctypes.data, o_item, int(small), bounds.ctypes.data),
+            )
+        )
+    return int(bounds[0]), int(bounds[1])
+
+
 @dataclass
 class _Level:
     """The faces of one dimension, stacked, with what entering them needs.
@@ -214,22 +293,75 @@ class _Points:
             self.faces[idx], self.ties[idx], self.scale[idx], self.state[idx], self.back[idx]
         )
 
-    @classmethod
-    def concat(cls, parts: Sequence[_Points]) -> _Points:
-        def joined(name: str) -> np.ndarray:
-            return np.concatenate([getattr(p, name) for p in parts])
 
-        return cls(
-            joined("faces"),
-            joined("ties"),
-            joined("scale"),
-            joined("state"),
-            joined("back"),
-            (
-                max(p.bound for p in parts),
-                max(p.dir_bound for p in parts),
-                max(p.scale_bound for p in parts),
-            ),
+class _Store:
+    """The points of one breadth-first search, in arrays that grow by doubling.
+
+    The rounds write their states in place (:meth:`reserve`, then :meth:`commit`), so the
+    search ends without concatenating them.
+    """
+
+    def __init__(self, ties: int, columns: int, width: int, capacity: int) -> None:
+        """Room for ``capacity`` points with ``ties`` ties and states (columns, width)."""
+        self.size = 0
+        self.faces = np.empty(capacity, dtype=np.int64)
+        self.ties = np.empty((capacity, ties), dtype=np.int64)
+        self.scale = np.empty(capacity, dtype=Int)
+        self.state = np.empty((capacity, columns, width), dtype=Int)
+        self.back = np.empty(capacity, dtype=np.int64)
+        self.bounds = (0, 0, 0)
+
+    @classmethod
+    def of(cls, points: _Points) -> _Store:
+        _, columns, width = points.state.shape
+        store = cls(points.ties.shape[1], columns, width, capacity=4 * len(points) + 64)
+        store.reserve(len(points))[...] = points.state
+        store.commit(points.faces, points.ties, points.scale, points.back, points.bounds)
+        return store
+
+    def reserve(self, k: int) -> np.ndarray:
+        """The state rows of the next k points, to be filled, then :meth:`commit`-ted."""
+        need = self.size + k
+        if need > len(self.faces):
+            capacity = max(need, 2 * len(self.faces))
+            for name in ("faces", "ties", "scale", "state", "back"):
+                old = getattr(self, name)
+                new = np.empty((capacity, *old.shape[1:]), dtype=old.dtype)
+                new[: self.size] = old[: self.size]
+                setattr(self, name, new)
+        return self.state[self.size : need]
+
+    def commit(
+        self,
+        faces: np.ndarray,
+        ties: np.ndarray,
+        scale: np.ndarray,
+        back: np.ndarray,
+        bounds: tuple[int, int, int] | None,
+    ) -> _Points:
+        """Record the k points whose states were written to :meth:`reserve`; return them."""
+        lo, hi = self.size, self.size + len(faces)
+        self.faces[lo:hi], self.ties[lo:hi], self.scale[lo:hi] = faces, ties, scale
+        self.back[lo:hi] = back
+        added = _Points(faces, ties, scale, self.state[lo:hi], back, bounds)
+        new = (added.bound, added.dir_bound, added.scale_bound)
+        self.bounds = (
+            max(self.bounds[0], new[0]),
+            max(self.bounds[1], new[1]),
+            max(self.bounds[2], new[2]),
+        )
+        self.size = hi
+        return added
+
+    def points(self) -> _Points:
+        n = self.size
+        return _Points(
+            self.faces[:n],
+            self.ties[:n],
+            self.scale[:n],
+            self.state[:n],
+            self.back[:n],
+            self.bounds,
         )
 
 
@@ -362,6 +494,19 @@ class Engine:
         """For each (item, direction) the row j minimising slack_j / −rate_j over rate_j < 0.
 
         ``slack`` (k, R) ≥ 0, zero exactly on the tie rows, where the rates are ≥ 0; ``rates``
+        (k, d, R).  Returns (k, d), −1 for a ray; an exact tie raises NotGenericBatch.  The C
+        kernel compares the ratios exactly by cross-multiplication in 128 bits.
+        """
+        lib = native.library()
+        if lib is not None:
+            return _c_ratio_test(lib, slack, rates)
+        return Engine._ratio_test_numpy(slack, rates)
+
+    @staticmethod
+    def _ratio_test_numpy(slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        """:meth:`_ratio_test` in numpy.
+
+        ``slack`` (k, R) ≥ 0, zero exactly on the tie rows, where the rates are ≥ 0; ``rates``
         (k, d, R).  A positive factor common to an item's slacks and rates (its scale) does not
         change the minimiser.  Returns (k, d), −1 for a ray.
 
@@ -420,36 +565,42 @@ class Engine:
 
     @staticmethod
     def _pivot(
-        state: np.ndarray,
-        scale: np.ndarray,
-        p: np.ndarray,
-        j: np.ndarray,
-        bounds: tuple[int, int, int],
-    ) -> tuple[np.ndarray, np.ndarray]:
+        points: _Points, idx: np.ndarray, p: np.ndarray, j: np.ndarray, out: np.ndarray
+    ) -> tuple[np.ndarray, tuple[int, int]]:
         """The breadth-first step M' = (a·M + M[:, p+1] ⊗ u) / c of the module docstring.
 
-        ``bounds`` = (max |M|, max |M[:, 1:]|, max c) over the items.  Returns (M', c' = a).
+        For the items ``points[idx]``, leaving tie p for row j; M' is written to ``out``.
+        Returns (c' = a, (max |M'[:, 0]|, max |M'[:, 1:]|)).
         """
-        ar = np.arange(len(state))
-        col = state[ar, p + 1]  # (k, R+n): the direction d_p
-        u = state[ar, :, j]  # (k, 1+m): row j (a copy)
+        state = points.state
+        ar = np.arange(len(idx))
+        col = state[idx, p + 1]  # (k, R+n): the direction d_p
+        u = state[idx, :, j]  # (k, 1+m): row j (a copy)
         a = -u[ar, p + 1]
         if np.any(a <= 0):
             raise Unsupported("internal: a pivot on a non-blocking row")
+        scale = points.scale[idx]
         u[ar, p + 1] -= scale
-        b_all, b_dir, b_scale = bounds
-        if _fits((b_dir, b_all), (b_dir, b_all + b_scale)):
-            num = a[:, None, None] * state + u[:, :, None] * col[:, None, :]
-            return _exact_divide(num, scale), a
-        num = (
-            a.astype(object)[:, None, None] * state.astype(object)
-            + u.astype(object)[:, :, None] * col.astype(object)[:, None, :]
+        small = _fits(
+            (points.dir_bound, points.bound), (points.dir_bound, points.bound + points.scale_bound)
         )
-        d = scale.astype(object)[:, None, None]
-        new = num // d
-        if np.any(new * d != num):
-            raise Unsupported("internal: a rank-one update is not integral")
-        return _to_int64(new), a
+        lib = native.library()
+        if lib is not None:
+            return a, _c_rank_one(lib, idx, a, state, u, col, scale, out, small)
+        if small:
+            num = a[:, None, None] * state[idx] + u[:, :, None] * col[:, None, :]
+            out[...] = _exact_divide(num, scale)
+        else:
+            num = (
+                a.astype(object)[:, None, None] * state[idx].astype(object)
+                + u.astype(object)[:, :, None] * col.astype(object)[:, None, :]
+            )
+            d = scale.astype(object)[:, None, None]
+            new = num // d
+            if np.any(new * d != num):
+                raise Unsupported("internal: a rank-one update is not integral")
+            out[...] = _to_int64(new)
+        return a, (_bound(out[:, 0]), _bound(out[:, 1:]))
 
     def _check_slacks(self, state: np.ndarray, m: int) -> None:
         """The m tie rows have slack 0 and the others positive (else ξ is not generic)."""
@@ -472,7 +623,7 @@ class Engine:
         # V of the lineality face (every vertex of P), then level by level upwards
         seen = _Seen()
         points = self._search(
-            None, first.take(seen.fresh(self._keys(first.faces, first.ties))), seen
+            None, _Store.of(first.take(seen.fresh(self._keys(first.faces, first.ties)))), seen
         )
         for j, lvl in enumerate(self.levels, start=2):
             if progress is not None:
@@ -500,24 +651,16 @@ class Engine:
             out.append((int(face), tied, abs(int(det))))
         return out
 
-    def _enter(self, lvl: _Level, points: _Points, seen: _Seen) -> _Points:
+    def _enter(self, lvl: _Level, points: _Points, seen: _Seen) -> _Store:
         """Walk from the points of V(F) on each facet F of each face G into G.
 
-        Points are grouped by the number of cofaces they walk into (padded to a power of two;
-        a zero ray gives zero rates, a ray), so that the walks from one point into all its
-        cofaces take one product: δ = c_F·[Φ(ρ, 0); ρ] − M_F[:, 1:]·ρ[i(T)] for the K rays, where
-        Φ(ρ, 0) = ρ[i] (row j reads coordinate i(j)), and the n bottom rows only where the walk
-        stops.
+        The entering direction of the walk from x along the ray ρ of G is δ = c_F·[Φ(ρ, 0); ρ]
+        − M_F[:, 1:]·Φ(ρ)_T, where Φ(ρ, 0) = ρ[i] (row j reads coordinate i(j)); its ratio test
+        gives the first vertex (module docstring).
         """
         rows, n = self.rows, self.n
         m_f = points.ties.shape[1]
-        empty = _Points(
-            np.zeros(0, dtype=np.int64),
-            np.zeros((0, m_f + 1), dtype=np.int64),
-            np.zeros(0, dtype=Int),
-            np.zeros((0, m_f + 2, rows + n), dtype=Int),
-            np.zeros(0, dtype=np.int64),
-        )
+        empty = _Store(m_f + 1, m_f + 2, rows + n, capacity=0)
         if len(points) == 0:
             return empty
         # all (point, coface) pairs, by point, less the through-edges (module docstring)
@@ -528,18 +671,135 @@ class Engine:
         pair_all = cof_first[pt_all] + offset
         single = _unique_mask(self._keys(lvl.cof_face[pair_all], points.ties, pt_all))
         pairs = pair_all[single]  # still sorted by point
-        counts = np.bincount(pt_all[single], minlength=len(points))
+        b_psi = points.scale_bound + m_f * points.dir_bound
+        if not _fits((n, b_psi, lvl.rays_bound)):
+            raise Unsupported("entering directions could overflow")
+        b_delta = n * b_psi * lvl.rays_bound
+        b_big = points.bound
+        lib = native.library()
+        if lib is not None:
+            walked = self._walks_c(lib, lvl, points, pt_all[single], pairs)
+        else:
+            walked = self._walks_numpy(lvl, points, pt_all[single], pairs)
+        if walked is None:
+            return empty
+        pt, pair, j, delta = walked
+        g = lvl.cof_face[pair]
+        ties = np.concatenate([points.ties[pt], j[:, None]], axis=1)
+        fresh = seen.fresh(self._keys(g, ties))
+        pt, pair, j, delta, g, ties = (x[fresh] for x in (pt, pair, j, delta, g, ties))
+        # Every walk left after the through-edges ends in relint G (module docstring); the
+        # exact test is kept, for the walls (NotGenericBatch) and as a check of that argument.
+        inside = self._inside(
+            lvl,
+            g,
+            -delta[np.arange(len(g)), j],
+            points.state[pt, 0, rows:],
+            points.state[pt, 0, j],
+            delta[:, rows:],
+            (b_delta, b_big),
+        )
+        if not np.all(inside):
+            raise Unsupported("internal: an entering walk left its face")
+        # the step into G: [M_F | δ] pivoted on (row j, column m_F + 1), divided by c_F·q
+        if not _fits((b_delta, b_big), (b_big, b_delta), (points.scale_bound, b_delta)):
+            raise Unsupported("an entering step could overflow")
+        index = lvl.cof_index[pair]
+        scale = points.scale[pt]
+        a = -delta[np.arange(len(g)), j]
+        # room for the breadth-first search that follows (it adds a few percent here)
+        store = _Store(m_f + 1, m_f + 2, rows + n, capacity=len(g) + len(g) // 4 + 64)
+        new = store.reserve(len(g))
+        lib = native.library()
+        if lib is not None:
+            u = points.state[pt, :, j]
+            b_slack, b_dir = _c_rank_one(
+                lib, pt, a, points.state, u, delta, scale * index, new, True
+            )
+            new[:, m_f + 1] = _exact_divide(-delta, index)
+            b_dir = max(b_dir, _bound(new[:, m_f + 1]))
+            bounds: tuple[int, int, int] | None = (max(b_slack, b_dir), b_dir, 0)
+        else:
+            for sl in _chunks(len(g)):
+                st = points.state[pt[sl]]  # (k, m_F + 1, R + n)
+                d = delta[sl]
+                head = new[sl, : m_f + 1]
+                np.multiply(st, a[sl, None, None], out=head)
+                head += st[np.arange(len(d)), :, j[sl]][:, :, None] * d[:, None, :]
+                np.multiply(d, -scale[sl, None], out=new[sl, m_f + 1])
+                new[sl] = _exact_divide(new[sl], scale[sl] * index[sl])
+            bounds = None
+        self._check_slacks(new, m_f + 1)
+        scales = _exact_divide(a, index)
+        if bounds is not None:
+            bounds = (bounds[0], bounds[1], _bound(scales))
+        store.commit(g, ties, scales, np.full(len(g), m_f), bounds)
+        return store
+
+    def _walks_c(
+        self, lib: Any, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray
+    ) -> tuple[np.ndarray, ...] | None:
+        """The walks (point pt_w[w], coface pair pairs[w]) that stop: (pt, pair, j, δ).
+
+        One kernel call computes δ and its ratio test for every walk (``enter_walks``).
+        """
+        rows, n = self.rows, self.n
+        width = rows + n
+        state = points.state
+        m_f = points.ties.shape[1]
+        (s_item, s_dir) = _strides(state)
+        ext = np.concatenate([self.coords, np.arange(n, dtype=Int)])
+        tiecoord = np.ascontiguousarray(self.coords[points.ties], dtype=Int)
+        pt_w = np.ascontiguousarray(pt_w, dtype=Int)
+        pairs = np.ascontiguousarray(pairs, dtype=Int)
+        scale = np.ascontiguousarray(points.scale, dtype=Int)
+        delta = np.empty((len(pt_w), width), dtype=Int)
+        j = np.empty(len(pt_w), dtype=Int)
+        if len(pt_w):
+            _check(
+                lib.enter_walks(
+                    len(pt_w),
+                    rows,
+                    width,
+                    m_f,
+                    n,
+                    pt_w.ctypes.data,
+                    pairs.ctypes.data,
+                    scale.ctypes.data,
+                    state.ctypes.data,
+                    s_item,
+                    s_dir,
+                    lvl.cof_rays.ctypes.data,
+                    ext.ctypes.data,
+                    tiecoord.ctypes.data,
+                    delta.ctypes.data,
+                    j.ctypes.data,
+                )
+            )
+        hit = np.nonzero(j >= 0)[0]
+        if not len(hit):
+            return None
+        return pt_w[hit], pairs[hit], j[hit], delta[hit]
+
+    def _walks_numpy(
+        self, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray
+    ) -> tuple[np.ndarray, ...] | None:
+        """:meth:`_walks_c` in numpy.
+
+        Points are grouped by the number of cofaces they walk into (padded to a power of two;
+        a zero ray gives zero rates, a ray), so that the walks from one point into all its
+        cofaces take one product: δ = c_F·[Φ(ρ, 0); ρ] − M_F[:, 1:]·ρ[i(T)] for the K rays, where
+        Φ(ρ, 0) = ρ[i] (row j reads coordinate i(j)), and the n bottom rows only where the walk
+        stops.
+        """
+        rows = self.rows
+        counts = np.bincount(pt_w, minlength=len(points))
         first = np.cumsum(counts) - counts
         # bucket widths: exact up to 8, then powers of two (padding wastes < half)
         widths = np.where(
             counts > 8, 1 << np.ceil(np.log2(np.maximum(counts, 1))).astype(Int), counts
         )
 
-        b_psi = points.scale_bound + m_f * points.dir_bound
-        if not _fits((n, b_psi, lvl.rays_bound)):
-            raise Unsupported("entering directions could overflow")
-        b_delta = n * b_psi * lvl.rays_bound
-        b_big = points.bound
         hits: list[tuple[np.ndarray, ...]] = []
         for pad in np.unique(widths[widths > 0]):
             group = np.nonzero(widths == pad)[0]
@@ -565,57 +825,18 @@ class Engine:
                 delta = np.concatenate([rates[hi, hs], w_part], axis=1)
                 hits.append((idx[hi], pair[hi, hs], j[hi, hs], delta))
         if not hits:
-            return empty
+            return None
         pt, pair, j, delta = (np.concatenate([h[c] for h in hits]) for c in range(4))
-        g = lvl.cof_face[pair]
-        ties = np.concatenate([points.ties[pt], j[:, None]], axis=1)
-        fresh = seen.fresh(self._keys(g, ties))
-        pt, pair, j, delta, g, ties = (x[fresh] for x in (pt, pair, j, delta, g, ties))
-        # Every walk left after the through-edges ends in relint G (module docstring); the
-        # exact test is kept, for the walls (NotGenericBatch) and as a check of that argument.
-        inside = self._inside(
-            lvl,
-            g,
-            -delta[np.arange(len(g)), j],
-            points.state[pt, 0, rows:],
-            points.state[pt, 0, j],
-            delta[:, rows:],
-            (b_delta, b_big),
-        )
-        if not np.all(inside):
-            raise Unsupported("internal: an entering walk left its face")
-        # the step into G: [M_F | δ] pivoted on (row j, column m_F + 1), divided by c_F·q
-        if not _fits((b_delta, b_big), (b_big, b_delta), (points.scale_bound, b_delta)):
-            raise Unsupported("an entering step could overflow")
-        states, scales = [], []
-        for sl in _chunks(len(g)):
-            st = points.state[pt[sl]]  # (k, m_F + 1, R + n)
-            d = delta[sl]
-            ar = np.arange(len(d))
-            a = -d[ar, j[sl]]
-            scale = points.scale[pt[sl]]
-            num = np.empty((len(d), m_f + 2, rows + n), dtype=Int)
-            head = num[:, : m_f + 1]
-            np.multiply(st, a[:, None, None], out=head)
-            head += st[ar, :, j[sl]][:, :, None] * d[:, None, :]
-            np.multiply(d, -scale[:, None], out=num[:, m_f + 1])
-            index = lvl.cof_index[pair[sl]]
-            new = _exact_divide(num, scale * index)
-            self._check_slacks(new, m_f + 1)
-            states.append(new)
-            scales.append(_exact_divide(a, index))
-        return _Points(
-            g, ties, np.concatenate(scales), np.concatenate(states), np.full(len(g), m_f)
-        )
+        return pt, pair, j, delta
 
-    def _search(self, lvl: _Level | None, points: _Points, seen: _Seen) -> _Points:
+    def _search(self, lvl: _Level | None, store: _Store, seen: _Seen) -> _Points:
         """Breadth-first search over the vertices of P_G in relint G, all faces at once.
 
-        ``lvl`` None is the lineality face (every vertex counts).  ``points`` are recorded in
-        ``seen`` already.
+        ``lvl`` None is the lineality face (every vertex counts).  The search starts from the
+        points in ``store``, recorded in ``seen`` already, and adds what it finds.
         """
         rows = self.rows
-        out = [points]
+        points = store.points()
         while len(points):
             m = points.ties.shape[1]
             cand = []
@@ -645,21 +866,13 @@ class Engine:
                 i_idx, p_idx, j_idx, ties = (x[inside] for x in (i_idx, p_idx, j_idx, ties))
             if len(i_idx) == 0:
                 break
-            states, scales = [], []
-            bounds = (points.bound, points.dir_bound, points.scale_bound)
-            for sl in _chunks(len(i_idx)):
-                i = i_idx[sl]
-                new, scale = self._pivot(
-                    points.state[i], points.scale[i], p_idx[sl], j_idx[sl], bounds
-                )
-                self._check_slacks(new, m)
-                states.append(new)
-                scales.append(scale)
-            points = _Points(
-                points.faces[i_idx], ties, np.concatenate(scales), np.concatenate(states), p_idx
+            out = store.reserve(len(i_idx))
+            scale, (b_slack, b_dir) = self._pivot(points, i_idx, p_idx, j_idx, out)
+            self._check_slacks(out, m)
+            points = store.commit(
+                points.faces[i_idx], ties, scale, p_idx, (max(b_slack, b_dir), b_dir, _bound(scale))
             )
-            out.append(points)
-        return _Points.concat(out)
+        return store.points()
 
 
 def _unique_mask(keys: np.ndarray) -> np.ndarray:

@@ -1,0 +1,173 @@
+/* Exact integer kernels of the batched stable-intersection engine (tropdeg/batched.py).
+ *
+ * Plain C, loaded with ctypes (tropdeg/native.py): no Python or numpy headers.  Every array is
+ * int64; an item's rows are addressed by an explicit item stride and a direction stride (in
+ * elements), and the last axis is contiguous.  Products of two int64 are formed in __int128,
+ * so nothing here can overflow silently: a result that leaves |x| < 2^62 (the engine's bound
+ * for int64 data) is reported, and the caller falls back to the exact rational engine.
+ *
+ * Return codes: 0 done, 1 an exact tie (the translate is not generic), 2 a division that
+ * leaves a remainder (an internal error), 3 a result that does not fit.
+ */
+#include <stdint.h>
+
+typedef __int128 i128;
+
+#define OK 0
+#define TIE 1
+#define REMAINDER 2
+#define OVERFLOW 3
+#define LIMIT ((int64_t)1 << 62)
+
+static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
+
+/* The ratio test of one direction: the row j minimising slack[j] / -rate[j] over rate[j] < 0,
+ * compared exactly by cross-multiplication.  *out = j, or -1 if no row blocks (a ray). */
+static int ratio_one(int64_t rows, const int64_t *slack, const int64_t *rate, int64_t *out) {
+    int64_t best = -1, num = 0, den = 1;
+    for (int64_t j = 0; j < rows; j++) {
+        if (rate[j] >= 0) continue;
+        int64_t n = slack[j], d = -rate[j];
+        if (best < 0) {
+            best = j, num = n, den = d;
+            continue;
+        }
+        i128 lhs = (i128)n * den, rhs = (i128)num * d;
+        if (lhs < rhs) {
+            best = j, num = n, den = d;
+        } else if (lhs == rhs) {
+            return TIE;
+        }
+    }
+    *out = best;
+    return OK;
+}
+
+/* For items i < k and directions p < d: out[i*d + p] = the blocking row of direction p.
+ * slack: row i at slack + i*s_item; rates: item i, direction p at rates + i*r_item + p*r_dir. */
+int ratio_test(int64_t k, int64_t d, int64_t rows, const int64_t *slack, int64_t s_item,
+               const int64_t *rates, int64_t r_item, int64_t r_dir, int64_t *out) {
+    for (int64_t i = 0; i < k; i++) {
+        for (int64_t p = 0; p < d; p++) {
+            int status = ratio_one(rows, slack + i * s_item, rates + i * r_item + p * r_dir,
+                                   out + i * d + p);
+            if (status) return status;
+        }
+    }
+    return OK;
+}
+
+/* The walks into cofaces.  Walk w starts at point pt[w] of V(F) (scale c, state rows at
+ * state + pt*s_item: column 0 holds the slacks in its first `rows` entries, column 1 + q the
+ * direction releasing tie q) along the ray rays[ray[w]] (n coordinates) of a coface:
+ *
+ *     delta[x] = c * rho[ext[x]] - sum_q rho[tiecoord[pt, q]] * state[pt, 1 + q, x]
+ *
+ * for x < width (ext maps entry x to the ambient coordinate it reads), written to
+ * delta_out + w*width; the ratio test of its first `rows` entries goes to out[w], and the other
+ * entries are computed only for the walks that stop.  The caller guarantees max|rho| *
+ * (max c + m * max|state[:, 1:]|) < 2^62, so that int64 arithmetic is exact here. */
+int enter_walks(int64_t nw, int64_t rows, int64_t width, int64_t m, int64_t n,
+                const int64_t *pt, const int64_t *ray, const int64_t *scale,
+                const int64_t *state, int64_t s_item, int64_t s_dir, const int64_t *rays,
+                const int64_t *ext, const int64_t *tiecoord, int64_t *delta_out,
+                int64_t *out) {
+    for (int64_t w = 0; w < nw; w++) {
+        int64_t i = pt[w];
+        const int64_t *st = state + i * s_item;
+        const int64_t *r = rays + ray[w] * n;
+        const int64_t *tc = tiecoord + i * m;
+        int64_t *delta = delta_out + w * width;
+        int64_t c = scale[i];
+        for (int64_t x = 0; x < rows; x++) delta[x] = c * r[ext[x]];
+        for (int64_t q = 0; q < m; q++) {
+            int64_t f = r[tc[q]];
+            if (!f) continue;
+            const int64_t *dq = st + (1 + q) * s_dir;
+            for (int64_t x = 0; x < rows; x++) delta[x] -= f * dq[x];
+        }
+        int status = ratio_one(rows, st, delta, out + w);
+        if (status) return status;
+        if (out[w] < 0) continue;
+        for (int64_t x = rows; x < width; x++) delta[x] = c * r[ext[x]];
+        for (int64_t q = 0; q < m; q++) {
+            int64_t f = r[tc[q]];
+            if (!f) continue;
+            const int64_t *dq = st + (1 + q) * s_dir;
+            for (int64_t x = rows; x < width; x++) delta[x] -= f * dq[x];
+        }
+    }
+    return OK;
+}
+
+/* The inverse of an odd d modulo 2^64 (Newton's iteration doubles the correct low bits). */
+static uint64_t inverse_odd(uint64_t d) {
+    uint64_t x = d; /* correct to 3 bits: d * d = 1 mod 8 */
+    for (int k = 0; k < 5; k++) x *= 2 - d * x;
+    return x;
+}
+
+static int64_t max_abs(int64_t bound, int64_t x) { return x > bound ? x : (-x > bound ? -x : bound); }
+
+/* The rank-one update with exact division, for items i < k, columns c < cols, entries w < width:
+ *
+ *     out[i, c, w] = (a[i] * M[idx[i], c, w] + u[i, c] * v[i, w]) / div[i],
+ *
+ * M[idx[i], c] at M + idx[i]*m_item + c*m_col, u at u + i*u_item + c, v at v + i*v_item, out at out + i*o_item
+ * + c*width.  The division must be exact and the quotient must fit.  bounds[0] and bounds[1]
+ * receive max |out| over column 0 and over the other columns.
+ *
+ * With small != 0 the caller guarantees |a*M| + |u*v| < 2^62: the numerator is formed in int64
+ * and divided exactly by a multiplication with the inverse of the odd part of div modulo 2^64,
+ * verified by multiplying back (|q| <= 2^62 / div, so q * div cannot overflow).  Otherwise the
+ * numerator is formed in 128 bits and divided. */
+int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const int64_t *a,
+             const int64_t *M,
+             int64_t m_item, int64_t m_col, const int64_t *u, int64_t u_item, const int64_t *v,
+             int64_t v_item, const int64_t *div, int64_t *out, int64_t o_item, int64_t small,
+             int64_t *bounds) {
+    int64_t b0 = 0, b1 = 0;
+    for (int64_t i = 0; i < k; i++) {
+        int64_t ai = a[i], di = div[i];
+        if (di <= 0) return REMAINDER;
+        const int64_t *vi = v + i * v_item;
+        int shift = __builtin_ctzll((unsigned long long)di);
+        int64_t odd = di >> shift;
+        uint64_t inv = inverse_odd((uint64_t)odd);
+        int64_t low = ((int64_t)1 << shift) - 1, lim = LIMIT / di;
+        for (int64_t c = 0; c < cols; c++) {
+            const int64_t *mc = M + idx[i] * m_item + c * m_col;
+            int64_t uc = u[i * u_item + c];
+            int64_t *o = out + i * o_item + c * width;
+            int64_t b = 0;
+            if (small) {
+                for (int64_t w = 0; w < width; w++) {
+                    int64_t num = ai * mc[w] + uc * vi[w];
+                    if (num & low) return REMAINDER;
+                    int64_t half = num >> shift;
+                    int64_t q = (int64_t)((uint64_t)half * inv);
+                    if (q > lim || q < -lim || q * odd != half) return REMAINDER;
+                    o[w] = q;
+                    b = max_abs(b, q);
+                }
+            } else {
+                for (int64_t w = 0; w < width; w++) {
+                    i128 num = (i128)ai * mc[w] + (i128)uc * vi[w];
+                    i128 q = num / di;
+                    if (q * di != num) return REMAINDER;
+                    if (!fits(q)) return OVERFLOW;
+                    o[w] = (int64_t)q;
+                    b = max_abs(b, (int64_t)q);
+                }
+            }
+            if (c == 0) {
+                b0 = b > b0 ? b : b0;
+            } else {
+                b1 = b > b1 ? b : b1;
+            }
+        }
+    }
+    bounds[0] = b0;
+    bounds[1] = b1;
+    return OK;
+}
