@@ -12,11 +12,14 @@ import shutil
 
 import pytest
 
+from tropdeg import native
+
 TOOLS = {
     "gfan": lambda: shutil.which(os.environ.get("TROPDEG_GFAN", "gfan")) is not None,
     "polymake": lambda: shutil.which("polymake") is not None,
     "macaulay2": lambda: shutil.which(os.environ.get("TROPDEG_M2", "M2")) is not None,
     "normaliz": lambda: importlib.util.find_spec("PyNormaliz") is not None,
+    "kernels": lambda: native.library() is not None,
 }
 
 

@@ -84,14 +84,32 @@ def test_brute_force_agrees_on_f(config):
     assert count(fan, config, xi, engine="batched").total == expected
 
 
+# Shifted sets have no exponent 0, so the batched engine keeps w in extra rows of its state
+# instead of reading it from the rows (i, 0): both layouts are compared with the exact engine.
 @pytest.mark.parametrize("name", ["E", "G", "Gp", "Gpp"])
-@pytest.mark.parametrize("config", [radial(0, 1), radial(1, 1)], ids=["v", "t2"])
+@pytest.mark.parametrize(
+    "config",
+    [radial(0, 1), radial(1, 1), radial(1, 1).shifted((1, 2))],
+    ids=["v", "t2", "t2-shifted"],
+)
 def test_batched_and_rational_engines_find_the_same_terms(name, config):
     fan = tropical_variety(name).fan
     xi = _xi(config, 5)
     fast = count(fan, config, xi, engine="batched")
     exact = count(fan, config, xi, engine="rational")
     assert sorted(fast.terms, key=repr) == sorted(exact.terms, key=repr)
+
+
+def test_the_state_reads_w_from_the_rows_of_exponent_zero():
+    from tropdeg.batched import Engine
+
+    fan = tropical_variety("F").fan
+    plain, shifted = radial(1, 1), radial(1, 1).shifted((1, 0))
+    engine = Engine(fan, plain, _xi(plain, 1))
+    assert engine.width == plain.N + 1
+    assert all(plain.exponents[j] == (0, 0) for j in engine.w_rows)
+    assert [plain.coordinate_index[j] for j in engine.w_rows] == list(range(9))
+    assert Engine(fan, shifted, _xi(shifted, 1)).width == shifted.N + 1 + 9
 
 
 def test_independent_translates_agree_but_terms_differ():

@@ -63,39 +63,33 @@ int ratio_test(int64_t k, int64_t d, int64_t rows, const int64_t *slack, int64_t
  *
  *     delta[x] = c * rho[ext[x]] - sum_q rho[tiecoord[pt, q]] * state[pt, 1 + q, x]
  *
- * for x < width (ext maps entry x to the ambient coordinate it reads), written to
- * delta_out + w*width; the ratio test of its first `rows` entries goes to out[w], and the other
- * entries are computed only for the walks that stop.  The caller guarantees max|rho| *
- * (max c + m * max|state[:, 1:]|) < 2^62, so that int64 arithmetic is exact here. */
+ * for x < width (ext maps entry x to the ambient coordinate it reads); row[w] receives the
+ * ratio test of its first `rows` entries (-1: the walk does not stop).  With full == 0 only
+ * those entries are computed, in the single scratch row delta_out; with full != 0 all of
+ * delta, in delta_out + w*width.  The caller guarantees max|rho| * (max c + m *
+ * max|state[:, 1:]|) < 2^62, so that int64 arithmetic is exact here. */
 int enter_walks(int64_t nw, int64_t rows, int64_t width, int64_t m, int64_t n,
                 const int64_t *pt, const int64_t *ray, const int64_t *scale,
                 const int64_t *state, int64_t s_item, int64_t s_dir, const int64_t *rays,
-                const int64_t *ext, const int64_t *tiecoord, int64_t *delta_out,
-                int64_t *out) {
+                const int64_t *ext, const int64_t *tiecoord, int64_t full, int64_t *delta_out,
+                int64_t *row) {
+    int64_t upto = full ? width : rows;
     for (int64_t w = 0; w < nw; w++) {
         int64_t i = pt[w];
         const int64_t *st = state + i * s_item;
         const int64_t *r = rays + ray[w] * n;
         const int64_t *tc = tiecoord + i * m;
-        int64_t *delta = delta_out + w * width;
+        int64_t *delta = delta_out + (full ? w * width : 0);
         int64_t c = scale[i];
-        for (int64_t x = 0; x < rows; x++) delta[x] = c * r[ext[x]];
+        for (int64_t x = 0; x < upto; x++) delta[x] = c * r[ext[x]];
         for (int64_t q = 0; q < m; q++) {
             int64_t f = r[tc[q]];
             if (!f) continue;
             const int64_t *dq = st + (1 + q) * s_dir;
-            for (int64_t x = 0; x < rows; x++) delta[x] -= f * dq[x];
+            for (int64_t x = 0; x < upto; x++) delta[x] -= f * dq[x];
         }
-        int status = ratio_one(rows, st, delta, out + w);
+        int status = ratio_one(rows, st, delta, row + w);
         if (status) return status;
-        if (out[w] < 0) continue;
-        for (int64_t x = rows; x < width; x++) delta[x] = c * r[ext[x]];
-        for (int64_t q = 0; q < m; q++) {
-            int64_t f = r[tc[q]];
-            if (!f) continue;
-            const int64_t *dq = st + (1 + q) * s_dir;
-            for (int64_t x = rows; x < width; x++) delta[x] -= f * dq[x];
-        }
     }
     return OK;
 }

@@ -1,4 +1,4 @@
-"""The fast engine: the face-by-face pivoting of :mod:`tropdeg.intersection`, batched in numpy.
+"""The fast engine: the face-by-face pivoting of :mod:`tropdeg.intersection`, batched.
 
 The walk is the same as in the exact engine — V(G) from the points of V(F) on the facets of G,
 then breadth-first along the edges of P_G = {A_G z ≥ ξ} that stay in relint G — but all faces
@@ -18,6 +18,11 @@ Z = c·w(v) and W = w(d_1 .. d_m).  (It is stored transposed, one contiguous row
 M.)  The state is a positive integer multiple λ of the data c_L·(v, d/c) for a lattice basis of
 Λ_G = span(G) ∩ Z^n (c_L = |det A_G[T]| in that basis), which makes it integral; only its ray
 (the ratios) enters any decision.
+
+**Where w is kept.**  If every coordinate i has the exponent 0 in its set u_i (radial
+distortion, initial segments), the row (i, 0) reads Φ(w, s)_(i,0) = w_i, so W is the rows
+(i, 0) of D and Z = S_(i,0) + c·ξ_(i,0): the state has only the R rows of [S | D]
+(``Engine.w_rows`` indexes those rows).  Otherwise the n rows [Z | W] follow them.
 
 **A breadth-first step** leaves tie T_p for the row j minimising S_j / −D[j, p] over the rows
 with D[j, p] < 0 (the ratio test).  With a = −D[j, p] > 0 and u = M[j, :] − c·e_{p+1},
@@ -47,13 +52,20 @@ level.  The edge back (column m) leaves G through F, so it is not walked.
 
 **Exactness.**  All of the above is integer arithmetic in int64, with every product bounded in
 advance (``_fits``; an overflow falls back to Python integers, and raises :class:`Unsupported`
-only if a *result* does not fit) and every division checked to leave no remainder (floating
-point may propose a quotient; int64 multiplication accepts it).  Relint decisions are the exact
-signs of h·(numerator of Z').  Ratio tests compare rationals S_j / −D[j, p]; floating point only
-proposes the minimum, certified when the runner-up is larger by a relative margin far above the
-rounding error, and otherwise decided with Python integers.  An exact tie, a point on a wall,
-or a second zero slack raises :class:`NotGenericBatch`.  The determinants reported for the
-maximal cones are recomputed with flint in the fan's face basis (see :meth:`Engine.run`).
+only if a *result* does not fit) and every division checked to leave no remainder.  Relint
+decisions are the exact signs of h·(numerator of Z').  Ratio tests compare the rationals
+S_j / −D[j, p] exactly.  An exact tie, a point on a wall, or a second zero slack raises
+:class:`NotGenericBatch`.  The determinants reported for the maximal cones are recomputed with
+flint in the fan's face basis (see :meth:`Engine.run`).
+
+**Two implementations of the inner loops.**  The ratio tests, the entering walks and the
+rank-one updates run in C (``tropdeg/_kernels.c`` via :mod:`tropdeg.native`) when it is built:
+one pass each, ratios compared by cross-multiplication in 128 bits, divisions by the inverse of
+the odd part modulo 2^64 checked by multiplying back, every result checked to fit.  Otherwise
+numpy runs the same steps: floating point proposes a ratio-test minimum, certified when the
+runner-up is larger by a relative margin far above the rounding error and otherwise decided
+with Python integers, and proposes quotients that int64 multiplication accepts.  Both give the
+same terms (tests/test_native.py).
 
 **Pruning** (all exact). (1) A breadth-first candidate is tested for relint G *before* its
 state is built (the sign of h·Z' needs only column 0 of M'). (2) The two edges known to lead
@@ -420,6 +432,20 @@ class Engine:
             cached = (lattice, lin_basis, levels)
             fan._cache["batched levels"] = cached
         _, self.lin_basis, self.levels = cached
+        # Where the state keeps w: if every coordinate i has the exponent 0 in its set, the row
+        # (i, 0) reads Φ(w, s) = w_i, so rows ``w_rows`` of the state already hold c·(w − ξ_(i,0))
+        # and its directions' w; otherwise n extra rows hold c·w and the directions' w.
+        zero_row: dict[int, int] = {}
+        for j, (i, a) in enumerate(zip(config.coordinate_index, config.exponents, strict=True)):
+            if not any(a):
+                zero_row.setdefault(i, j)
+        if len(zero_row) == self.n:
+            self.w_rows = np.array([zero_row[i] for i in range(self.n)], dtype=np.int64)
+            self.xi_w = self.xi[self.w_rows]
+        else:
+            self.w_rows = self.rows + np.arange(self.n, dtype=np.int64)
+            self.xi_w = np.zeros(self.n, dtype=Int)
+        self.width = max(self.rows, int(self.w_rows.max()) + 1)  # R, or R + n
 
     # ------------------------------------------------------------------ the start
 
@@ -462,8 +488,9 @@ class Engine:
                 raise NotGenericBatch("degenerate vertex")
             raise Unsupported("infeasible start vertex")
         top = np.concatenate([slack[:, None], rates], axis=1)
-        bottom = np.concatenate([w[:, None], w_dirs], axis=1)
-        state = np.concatenate([top, bottom]).T  # (1 + m, R + n)
+        if self.width > self.rows:
+            top = np.concatenate([top, np.concatenate([w[:, None], w_dirs], axis=1)])
+        state = top.T  # (1 + m, width)
         return _Points(
             np.zeros(1, dtype=np.int64),
             np.array([ties], dtype=np.int64),
@@ -488,6 +515,13 @@ class Engine:
             return (faces << self.rows) | (mask if which is None else mask[which])
         rows = np.sort(ties, axis=1)
         return np.concatenate([faces[:, None], rows if which is None else rows[which]], axis=1)
+
+    def _w(self, points: _Points, idx: np.ndarray) -> tuple[np.ndarray, int]:
+        """c·w(v) for the points ``points[idx]``, and a bound on its entries."""
+        z = points.state[idx, 0][:, self.w_rows]
+        if self.width == self.rows:  # rows (i, 0) hold c·(w_i − ξ_(i,0))
+            z += points.scale[idx, None] * self.xi_w
+        return z, points.bound + points.scale_bound * _bound(self.xi_w)
 
     @staticmethod
     def _ratio_test(slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -629,7 +663,9 @@ class Engine:
             if progress is not None:
                 progress(j - 1, n_levels)
             seen = _Seen()
-            points = self._search(lvl, self._enter(lvl, points, seen), seen)
+            entered = self._enter(lvl, points, seen)
+            del points  # the level below is done with: free it before the search grows
+            points = self._search(lvl, entered, seen)
         if progress is not None:
             progress(n_levels, n_levels)
         return self._top_terms(points)
@@ -658,9 +694,9 @@ class Engine:
         − M_F[:, 1:]·Φ(ρ)_T, where Φ(ρ, 0) = ρ[i] (row j reads coordinate i(j)); its ratio test
         gives the first vertex (module docstring).
         """
-        rows, n = self.rows, self.n
+        n, width = self.n, self.width
         m_f = points.ties.shape[1]
-        empty = _Store(m_f + 1, m_f + 2, rows + n, capacity=0)
+        empty = _Store(m_f + 1, m_f + 2, width, capacity=0)
         if len(points) == 0:
             return empty
         # all (point, coface) pairs, by point, less the through-edges (module docstring)
@@ -677,27 +713,37 @@ class Engine:
         b_delta = n * b_psi * lvl.rays_bound
         b_big = points.bound
         lib = native.library()
-        if lib is not None:
-            walked = self._walks_c(lib, lvl, points, pt_all[single], pairs)
+        pt_w = pt_all[single]
+        delta: np.ndarray | None = None
+        if lib is not None:  # the ratio tests first, δ for the fresh walks only (memory)
+            row, _ = self._walks_c(lib, lvl, points, pt_w, pairs, full=False)
+            stop = np.nonzero(row >= 0)[0]
+            pt, pair, j = pt_w[stop], pairs[stop], row[stop]
         else:
-            walked = self._walks_numpy(lvl, points, pt_all[single], pairs)
-        if walked is None:
+            pt, pair, j, delta = self._walks_numpy(lvl, points, pt_w, pairs)
+        if not len(pt):
             return empty
-        pt, pair, j, delta = walked
         g = lvl.cof_face[pair]
         ties = np.concatenate([points.ties[pt], j[:, None]], axis=1)
         fresh = seen.fresh(self._keys(g, ties))
-        pt, pair, j, delta, g, ties = (x[fresh] for x in (pt, pair, j, delta, g, ties))
+        pt, pair, j, g, ties = (x[fresh] for x in (pt, pair, j, g, ties))
+        if delta is None:
+            row, delta = self._walks_c(lib, lvl, points, pt, pair, full=True)
+            if not np.array_equal(row, j):
+                raise Unsupported("internal: a walk changed its blocking row")
+        else:
+            delta = delta[fresh]
         # Every walk left after the through-edges ends in relint G (module docstring); the
         # exact test is kept, for the walls (NotGenericBatch) and as a check of that argument.
+        z, b_z = self._w(points, pt)
         inside = self._inside(
             lvl,
             g,
             -delta[np.arange(len(g)), j],
-            points.state[pt, 0, rows:],
+            z,
             points.state[pt, 0, j],
-            delta[:, rows:],
-            (b_delta, b_big),
+            delta[:, self.w_rows],
+            (b_delta, max(b_big, b_z)),
         )
         if not np.all(inside):
             raise Unsupported("internal: an entering walk left its face")
@@ -708,7 +754,7 @@ class Engine:
         scale = points.scale[pt]
         a = -delta[np.arange(len(g)), j]
         # room for the breadth-first search that follows (it adds a few percent here)
-        store = _Store(m_f + 1, m_f + 2, rows + n, capacity=len(g) + len(g) // 4 + 64)
+        store = _Store(m_f + 1, m_f + 2, width, capacity=len(g) + len(g) // 4 + 64)
         new = store.reserve(len(g))
         lib = native.library()
         if lib is not None:
@@ -716,7 +762,11 @@ class Engine:
             b_slack, b_dir = _c_rank_one(
                 lib, pt, a, points.state, u, delta, scale * index, new, True
             )
-            new[:, m_f + 1] = _exact_divide(-delta, index)
+            last = new[:, m_f + 1]  # −c_F·δ / (c_F·q) = −δ/q, and q is mostly 1
+            np.negative(delta, out=last)
+            wide = np.nonzero(index != 1)[0]
+            if len(wide):
+                last[wide] = _exact_divide(last[wide], index[wide])
             b_dir = max(b_dir, _bound(new[:, m_f + 1]))
             bounds: tuple[int, int, int] | None = (max(b_slack, b_dir), b_dir, 0)
         else:
@@ -737,54 +787,45 @@ class Engine:
         return store
 
     def _walks_c(
-        self, lib: Any, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray
-    ) -> tuple[np.ndarray, ...] | None:
-        """The walks (point pt_w[w], coface pair pairs[w]) that stop: (pt, pair, j, δ).
+        self,
+        lib: Any,
+        lvl: _Level,
+        points: _Points,
+        pt_w: np.ndarray,
+        pairs: np.ndarray,
+        full: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The walks from points[pt_w[w]] along the rays of the pairs[w]: (row, δ).
 
-        One kernel call computes δ and its ratio test for every walk (``enter_walks``).
+        ``row[w]`` is the blocking row (−1: a ray).  δ (walks, R + n) only if ``full``, else
+        an empty array (``enter_walks`` in _kernels.c).
         """
-        rows, n = self.rows, self.n
-        width = rows + n
+        rows, n, width = self.rows, self.n, self.width
         state = points.state
         m_f = points.ties.shape[1]
         (s_item, s_dir) = _strides(state)
-        ext = np.concatenate([self.coords, np.arange(n, dtype=Int)])
+        ext = np.concatenate([self.coords, np.arange(width - rows, dtype=Int)])
         tiecoord = np.ascontiguousarray(self.coords[points.ties], dtype=Int)
         pt_w = np.ascontiguousarray(pt_w, dtype=Int)
         pairs = np.ascontiguousarray(pairs, dtype=Int)
         scale = np.ascontiguousarray(points.scale, dtype=Int)
-        delta = np.empty((len(pt_w), width), dtype=Int)
-        j = np.empty(len(pt_w), dtype=Int)
+        delta = np.empty((len(pt_w) if full else 1, width), dtype=Int)
+        row = np.empty(len(pt_w), dtype=Int)
         if len(pt_w):
             _check(
                 lib.enter_walks(
-                    len(pt_w),
-                    rows,
-                    width,
-                    m_f,
-                    n,
-                    pt_w.ctypes.data,
-                    pairs.ctypes.data,
-                    scale.ctypes.data,
-                    state.ctypes.data,
-                    s_item,
-                    s_dir,
-                    lvl.cof_rays.ctypes.data,
-                    ext.ctypes.data,
-                    tiecoord.ctypes.data,
-                    delta.ctypes.data,
-                    j.ctypes.data,
+                    *(len(pt_w), rows, width, m_f, n, pt_w.ctypes.data, pairs.ctypes.data),
+                    *(scale.ctypes.data, state.ctypes.data, s_item, s_dir),
+                    *(lvl.cof_rays.ctypes.data, ext.ctypes.data, tiecoord.ctypes.data),
+                    *(int(full), delta.ctypes.data, row.ctypes.data),
                 )
             )
-        hit = np.nonzero(j >= 0)[0]
-        if not len(hit):
-            return None
-        return pt_w[hit], pairs[hit], j[hit], delta[hit]
+        return row, delta if full else delta[:0]
 
     def _walks_numpy(
         self, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray
-    ) -> tuple[np.ndarray, ...] | None:
-        """:meth:`_walks_c` in numpy.
+    ) -> tuple[np.ndarray, ...]:
+        """The walks that stop: (pt, pair, row, δ), as :meth:`_walks_c` in numpy.
 
         Points are grouped by the number of cofaces they walk into (padded to a power of two;
         a zero ray gives zero rates, a ray), so that the walks from one point into all its
@@ -818,14 +859,17 @@ class Engine:
                 )  # (k, pad, R): the top of δ
                 j = self._ratio_test(st[:, 0, :rows], rates)  # (k, pad)
                 hi, hs = np.nonzero(j >= 0)
-                w_part = (
-                    scale[hi, None] * rho[hi, hs]
-                    - np.matmul(rho_t[hi, hs][:, None, :], st[hi, 1:, rows:])[:, 0]
-                )  # (h, n): the bottom of δ, for the walks that stop
-                delta = np.concatenate([rates[hi, hs], w_part], axis=1)
+                delta = rates[hi, hs]
+                if self.width > rows:  # the w rows of δ, for the walks that stop
+                    w_part = (
+                        scale[hi, None] * rho[hi, hs]
+                        - np.matmul(rho_t[hi, hs][:, None, :], st[hi, 1:, rows:])[:, 0]
+                    )
+                    delta = np.concatenate([delta, w_part], axis=1)
                 hits.append((idx[hi], pair[hi, hs], j[hi, hs], delta))
         if not hits:
-            return None
+            none = np.zeros(0, dtype=Int)
+            return none, none, none, np.zeros((0, self.width), dtype=Int)
         pt, pair, j, delta = (np.concatenate([h[c] for h in hits]) for c in range(4))
         return pt, pair, j, delta
 
@@ -854,14 +898,15 @@ class Engine:
             fresh = seen.fresh(self._keys(points.faces[i_idx], ties))
             i_idx, p_idx, j_idx, ties = i_idx[fresh], p_idx[fresh], j_idx[fresh], ties[fresh]
             if lvl is not None:
+                z, b_z = self._w(points, i_idx)
                 inside = self._inside(
                     lvl,
                     points.faces[i_idx],
                     -points.state[i_idx, p_idx + 1, j_idx],
-                    points.state[i_idx, 0, rows:],
+                    z,
                     points.state[i_idx, 0, j_idx],
-                    points.state[i_idx, p_idx + 1, rows:],
-                    (points.dir_bound, points.bound),
+                    points.state[i_idx, p_idx + 1][:, self.w_rows],
+                    (points.dir_bound, max(points.bound, b_z)),
                 )
                 i_idx, p_idx, j_idx, ties = (x[inside] for x in (i_idx, p_idx, j_idx, ties))
             if len(i_idx) == 0:

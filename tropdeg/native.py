@@ -21,7 +21,7 @@ _PTR = ctypes.c_void_p
 _RANK_ONE_TAIL = (_PTR, _PTR, _I64, _I64, _PTR)
 _SIGNATURES = {
     "ratio_test": [_I64, _I64, _I64, _PTR, _I64, _PTR, _I64, _I64, _PTR],
-    "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 5],
+    "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 3, _I64, _PTR, _PTR],
     # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; div, out, o_item, small,
     # bounds
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, *[_I64] * 2, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],

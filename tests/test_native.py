@@ -1,0 +1,103 @@
+"""The C kernels (tropdeg/_kernels.c) against the numpy code they replace."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+
+from tropdeg import batched, native
+from tropdeg.config import radial
+from tropdeg.intersection import count
+from tropdeg.variety import tropical_variety
+
+pytestmark = pytest.mark.kernels
+
+
+def _xi(config, seed):
+    rng = random.Random(seed)
+    return [rng.randrange(2**31 - 1) for _ in range(config.N + 1)]
+
+
+@pytest.mark.parametrize(("name", "config"), [("E", radial(1, 1)), ("G", radial(2, 2))])
+def test_kernels_and_numpy_find_the_same_terms(name, config, monkeypatch):
+    fan = tropical_variety(name).fan
+    xi = _xi(config, 11)
+    compiled = count(fan, config, xi)
+    monkeypatch.setattr(native, "library", lambda: None)
+    plain = count(fan, config, xi)
+    assert compiled.terms == plain.terms
+
+
+def _ratio_inputs(rng, k, d, rows):
+    slack = rng.integers(1, 10**6, size=(k, rows)).astype(np.int64)
+    rates = rng.integers(-(10**6), 10**6, size=(k, d, rows)).astype(np.int64)
+    return slack, rates
+
+
+def test_ratio_test_matches_numpy():
+    lib = native.library()
+    rng = np.random.default_rng(0)
+    slack, rates = _ratio_inputs(rng, 50, 4, 30)
+    rates[3, 2] = np.abs(rates[3, 2])  # a ray
+    expected = batched.Engine._ratio_test_numpy(slack, rates)
+    assert np.array_equal(batched._c_ratio_test(lib, slack, rates), expected)
+    assert expected[3, 2] == -1
+
+
+def test_ratio_test_tie_is_not_generic():
+    lib = native.library()
+    slack = np.array([[6, 9, 5]], dtype=np.int64)
+    rates = np.array([[[-2, -3, 1]]], dtype=np.int64)  # 6/2 = 9/3
+    with pytest.raises(batched.NotGenericBatch):
+        batched._c_ratio_test(lib, slack, rates)
+    with pytest.raises(batched.NotGenericBatch):
+        batched.Engine._ratio_test_numpy(slack, rates)
+
+
+@pytest.mark.parametrize("small", [True, False])
+def test_rank_one_divides_exactly(small):
+    lib = native.library()
+    rng = np.random.default_rng(1)
+    k, cols, width = 40, 5, 7
+    div = rng.integers(1, 50, size=k).astype(np.int64) * np.array([1, 2, 4, 6] * 10)
+    a = rng.integers(1, 100, size=k).astype(np.int64)
+    m1 = rng.integers(-(10**6), 10**6, size=(k, cols, width)).astype(np.int64)
+    u1 = rng.integers(-100, 100, size=(k, cols)).astype(np.int64)
+    v = rng.integers(-100, 100, size=(k, width)).astype(np.int64)
+    # M = div·M1 and u = div·u1, so (a·M + u ⊗ v) / div = a·M1 + u1 ⊗ v exactly
+    m, u = div[:, None, None] * m1, div[:, None] * u1
+    target = a[:, None, None] * m1 + u1[:, :, None] * v[:, None, :]
+    out = np.empty((k, cols + 1, width), dtype=np.int64)
+    idx = np.arange(k)
+    bounds = batched._c_rank_one(lib, idx, a, m, u, v, div, out, small)
+    assert np.array_equal(out[:, :cols], target)
+    assert bounds == (int(np.abs(target[:, 0]).max()), int(np.abs(target[:, 1:]).max()))
+
+
+def test_rank_one_refuses_a_remainder_and_an_overflow():
+    lib = native.library()
+    one = np.ones(1, dtype=np.int64)
+    m = np.array([[[3]]], dtype=np.int64)
+    zero = np.zeros((1, 1), dtype=np.int64)
+    out = np.empty((1, 1, 1), dtype=np.int64)
+    for small in (True, False):
+        for div in (2, 6, 7):  # 3/2 and 3/6 fail the low bits, 3/7 the multiplication back
+            with pytest.raises(batched.Unsupported, match="remainder"):
+                batched._c_rank_one(lib, np.zeros(1), one, m, zero, zero, div * one, out, small)
+    huge = np.array([[[2**61]]], dtype=np.int64)
+    with pytest.raises(batched.Unsupported, match="overflow"):
+        batched._c_rank_one(lib, np.zeros(1), 4 * one, huge, zero, zero, one, out, False)
+
+
+def test_numpy_can_be_chosen(monkeypatch):
+    monkeypatch.setenv("TROPDEG_KERNELS", "numpy")
+    native.library.cache_clear()
+    try:
+        assert native.library() is None
+        assert native.status().startswith("numpy")
+    finally:
+        monkeypatch.delenv("TROPDEG_KERNELS")
+        native.library.cache_clear()
+    assert native.status() == "C kernels"
