@@ -9,19 +9,23 @@ The fans are loaded first (``tropical_variety(name).fan``, min convention), so t
 those of :func:`tropdeg.intersection.count` alone.  ξ is drawn as in :mod:`tropdeg.degree`:
 ``random.Random(seed)`` yields ``config.N + 1`` values in [0, 2^31 − 1), and a draw that is not
 generic (NotGeneric) is replaced by the next draw from the same generator.  Each entry prints
-the best of ``--repeat`` batched timings, the raw count, and — for the entries where it is run
-(``--rational small``: all but Table 3's E and G, whose rational counts take about a minute) —
-the rational engine's time and the ratio rational / batched.  Both engines must agree.
+the best of ``--repeat`` batched timings with the C kernels (:mod:`tropdeg.native`) and with
+numpy doing the same steps (``TROPDEG_KERNELS=numpy``), the raw count, and — for the entries
+where it is run (``--rational small``: all but Table 3's E and G, whose rational counts take
+about a minute) — the rational engine's time.  Ratios are against the C kernels, in the same run.
+All must agree term by term.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import time
 from collections.abc import Callable
 from functools import partial
 
+from tropdeg import native
 from tropdeg.config import Configuration, radial
 from tropdeg.fan import Fan
 from tropdeg.intersection import IntersectionCount, NotGeneric, count
@@ -59,6 +63,17 @@ def generic_xi(fan: Fan, config: Configuration, seed: int) -> tuple[list[int], I
     raise SystemExit(f"no generic ξ in 20 draws from seed {seed}")
 
 
+def with_numpy(run: Callable[[], IntersectionCount]) -> IntersectionCount:
+    """Run with the numpy inner loops instead of the C kernels."""
+    os.environ["TROPDEG_KERNELS"] = "numpy"
+    native.library.cache_clear()
+    try:
+        return run()
+    finally:
+        del os.environ["TROPDEG_KERNELS"]
+        native.library.cache_clear()
+
+
 def best_time(run: Callable[[], IntersectionCount], repeat: int) -> tuple[float, IntersectionCount]:
     best, result = float("inf"), None
     for _ in range(repeat):
@@ -87,29 +102,46 @@ def main() -> None:
         fan.face_lattice()
     print(f"loaded {len(fans)} fans in {time.perf_counter() - start:.2f} s")
 
-    print(f"{'entry':8} {'raw':>5} {'batched s':>10} {'rational s':>11} {'ratio':>7}")
-    total_fast = total_small_fast = total_small_exact = 0.0
+    print(f"inner loops: {native.status()}")
+    if native.library() is None:
+        raise SystemExit("build the C kernels first (pip install -e . with a C compiler)")
+    print(
+        f"{'entry':8} {'raw':>5} {'C s':>7} {'numpy s':>8} {'ratio':>6} {'rational s':>11}"
+        f" {'ratio':>7}"
+    )
+    totals = {"c": 0.0, "numpy": 0.0, "small c": 0.0, "rational": 0.0}
     for table, model in entries:
         config = CONFIGS[table][1]()
         fan = fans[model]
         xi, _ = generic_xi(fan, config, args.seed)  # warm-up and the choice of ξ
-        fast_s, fast = best_time(partial(count, fan, config, xi, engine="batched"), args.repeat)
-        total_fast += fast_s
+        run = partial(count, fan, config, xi, engine="batched")
+        fast_s, fast = best_time(run, args.repeat)
+        numpy_s, plain = best_time(partial(with_numpy, run), args.repeat)
+        if plain.terms != fast.terms:
+            raise SystemExit(f"{table}:{model}: the C kernels and numpy disagree")
+        totals["c"] += fast_s
+        totals["numpy"] += numpy_s
         exact_cell = ratio_cell = ""
         if args.rational == "all" or (args.rational == "small" and (table, model) not in LARGE):
             exact_s, exact = best_time(partial(count, fan, config, xi, engine="rational"), 1)
             if sorted(exact.terms, key=repr) != sorted(fast.terms, key=repr):
                 raise SystemExit(f"{table}:{model}: the engines disagree")
-            total_small_fast += fast_s
-            total_small_exact += exact_s
-            exact_cell, ratio_cell = f"{exact_s:.3f}", f"{exact_s / fast_s:.1f}x"
+            totals["small c"] += fast_s
+            totals["rational"] += exact_s
+            exact_cell, ratio_cell = f"{exact_s:.3f}", f"{exact_s / fast_s:.0f}x"
         name = f"{table}:{model}"
-        print(f"{name:8} {fast.total:5} {fast_s:10.3f} {exact_cell:>11} {ratio_cell:>7}")
-    print(f"{'total':8} {'':5} {total_fast:10.3f}")
-    if total_small_fast:
         print(
-            f"rational-checked entries: batched {total_small_fast:.3f} s, rational "
-            f"{total_small_exact:.3f} s, ratio {total_small_exact / total_small_fast:.1f}x"
+            f"{name:8} {fast.total:5} {fast_s:7.3f} {numpy_s:8.3f} {numpy_s / fast_s:5.1f}x"
+            f" {exact_cell:>11} {ratio_cell:>7}"
+        )
+    print(
+        f"total: C {totals['c']:.3f} s, numpy {totals['numpy']:.3f} s "
+        f"({totals['numpy'] / totals['c']:.1f}x)"
+    )
+    if totals["small c"]:
+        print(
+            f"rational-checked entries: C {totals['small c']:.3f} s, rational "
+            f"{totals['rational']:.3f} s ({totals['rational'] / totals['small c']:.0f}x)"
         )
 
 

@@ -137,8 +137,12 @@ class Fan:
     def dim(self) -> int:
         """Dimension of the maximal cones in R^ambient_dim (lineality included).
 
-        Raises FanError if the maximal cones do not all have the same dimension.
+        Raises FanError if the maximal cones do not all have the same dimension.  A face
+        lattice (built, or read from a verified cache file) records it: its levels are the
+        faces by dimension, from the lineality space up to the maximal cones.
         """
+        if "lattice" in self._cache:
+            return self.lineality_dim + len(self._cache["lattice"].arrays) - 1
         dims = {self._span_dim(c) for c in self.maximal_cones}
         if len(dims) != 1:
             raise FanError(f"fan is not pure: maximal cones have dimensions {sorted(dims)}")
