@@ -3,7 +3,8 @@
 #   scripts/setup.sh          the package and its core dependencies
 #   scripts/setup.sh --test   also the test tools (pytest, ruff, mypy, PyNormaliz) and the
 #                             Debian packages the tests use: gfan, macaulay2, polymake (and
-#                             g++, which polymake needs to compile its C++ wrappers)
+#                             g++, which polymake needs to compile its C++ wrappers and which
+#                             brings gcc for the engine's C kernels)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${1:-}" == "--test" ]]; then
@@ -12,6 +13,7 @@ if [[ "${1:-}" == "--test" ]]; then
     command -v M2 >/dev/null || need+=(macaulay2)
     command -v polymake >/dev/null || need+=(polymake)
     command -v g++ >/dev/null || need+=(g++)
+    command -v cc >/dev/null || need+=(gcc)
     if ((${#need[@]})); then
         echo "setup: installing Debian packages: ${need[*]}" >&2
         export DEBIAN_FRONTEND=noninteractive
