@@ -42,7 +42,7 @@ def test_ratio_test_matches_numpy():
     slack, rates = _ratio_inputs(rng, 50, 4, 30)
     rates[3, 2] = np.abs(rates[3, 2])  # a ray
     expected = batched.Engine._ratio_test_numpy(slack, rates)
-    assert np.array_equal(batched._c_ratio_test(lib, slack, rates), expected)
+    assert np.array_equal(native.ratio_test(lib, slack, rates), expected)
     assert expected[3, 2] == -1
 
 
@@ -50,8 +50,11 @@ def test_ratio_test_tie_is_not_generic():
     lib = native.library()
     slack = np.array([[6, 9, 5]], dtype=np.int64)
     rates = np.array([[[-2, -3, 1]]], dtype=np.int64)  # 6/2 = 9/3
+    with pytest.raises(native.KernelError) as refused:
+        native.ratio_test(lib, slack, rates)
+    assert refused.value.code == native.TIE
     with pytest.raises(batched.NotGenericBatch):
-        batched._c_ratio_test(lib, slack, rates)
+        batched._kernel(native.ratio_test, slack, rates)
     with pytest.raises(batched.NotGenericBatch):
         batched.Engine._ratio_test_numpy(slack, rates)
 
@@ -71,7 +74,7 @@ def test_rank_one_divides_exactly(small):
     target = a[:, None, None] * m1 + u1[:, :, None] * v[:, None, :]
     out = np.empty((k, cols + 1, width), dtype=np.int64)
     idx = np.arange(k)
-    bounds = batched._c_rank_one(lib, idx, a, m, u, v, div, out, small)
+    bounds = native.rank_one(lib, idx, a, m, u, v, div, out, small)
     assert np.array_equal(out[:, :cols], target)
     assert bounds == (int(np.abs(target[:, 0]).max()), int(np.abs(target[:, 1:]).max()))
 
@@ -84,11 +87,12 @@ def test_rank_one_refuses_a_remainder_and_an_overflow():
     out = np.empty((1, 1, 1), dtype=np.int64)
     for small in (True, False):
         for div in (2, 6, 7):  # 3/2 and 3/6 fail the low bits, 3/7 the multiplication back
-            with pytest.raises(batched.Unsupported, match="remainder"):
-                batched._c_rank_one(lib, np.zeros(1), one, m, zero, zero, div * one, out, small)
+            with pytest.raises(native.KernelError) as refused:
+                native.rank_one(lib, np.zeros(1), one, m, zero, zero, div * one, out, small)
+            assert refused.value.code == native.REMAINDER
     huge = np.array([[[2**61]]], dtype=np.int64)
     with pytest.raises(batched.Unsupported, match="overflow"):
-        batched._c_rank_one(lib, np.zeros(1), 4 * one, huge, zero, zero, one, out, False)
+        batched._kernel(native.rank_one, np.zeros(1), 4 * one, huge, zero, zero, one, out, False)
 
 
 def test_numpy_can_be_chosen(monkeypatch):

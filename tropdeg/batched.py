@@ -177,82 +177,16 @@ def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
         yield slice(lo, min(n, lo + size))
 
 
-# ---------------------------------------------------------------------- the C kernels
-# The same exact steps as the numpy code below them, in one pass each (tropdeg/_kernels.c,
-# loaded by tropdeg.native; used when built).  Arrays are int64 with a contiguous last axis;
-# strides are passed in elements.
-
-
-def _strides(a: np.ndarray) -> tuple[int, ...]:
-    if a.dtype != Int or a.strides[-1] != a.itemsize:
-        raise ValueError("internal: a kernel argument is not int64 with a contiguous last axis")
-    return tuple(x // a.itemsize for x in a.strides[:-1])
-
-
-def _check(code: int) -> None:
-    if code == native.TIE:
-        raise NotGenericBatch("tie in a ratio test")
-    if code == native.REMAINDER:
-        raise Unsupported("internal: an exact division leaves a remainder")
-    if code == native.OVERFLOW:
-        raise Unsupported("an int64 result overflows")
-
-
-def _c_ratio_test(lib: Any, slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    k, d, rows = rates.shape
-    out = np.empty((k, d), dtype=Int)
-    if k and d:
-        (s_item,), (r_item, r_dir) = _strides(slack), _strides(rates)
-        _check(
-            lib.ratio_test(
-                k,
-                d,
-                rows,
-                slack.ctypes.data,
-                s_item,
-                rates.ctypes.data,
-                r_item,
-                r_dir,
-                out.ctypes.data,
-            )
-        )
-    return out
-
-
-def _c_rank_one(
-    lib: Any,
-    idx: np.ndarray,
-    a: np.ndarray,
-    m: np.ndarray,
-    u: np.ndarray,
-    v: np.ndarray,
-    div: np.ndarray,
-    out: np.ndarray,
-    small: bool,
-) -> tuple[int, int]:
-    """out[i] = (a_i·M[idx_i] + u_i ⊗ v_i) / div_i, exactly (``rank_one`` in _kernels.c).
-
-    M (·, C, W), u (k, C), v (k, W), out (k, C', W) with C' ≥ C (columns C.. are left alone).
-    ``small``: |a·M| + |u·v| < 2^62 is known, so int64 suffices.  Returns the bounds max |out|
-    over column 0 and over the columns 1..C − 1.
-    """
-    k, cols = u.shape
-    width = m.shape[2]
-    bounds = np.zeros(2, dtype=Int)
-    if k:
-        idx, a, div = (np.ascontiguousarray(x, dtype=Int) for x in (idx, a, div))
-        (m_item, m_col), (u_item,), (v_item,) = _strides(m), _strides(u), _strides(v)
-        (o_item, o_col) = _strides(out)
-        if o_col != width or out.shape[0] != k:
-            raise ValueError("internal: the output of rank_one has the wrong layout")
-        _check(
-            lib.rank_one(
-                *(k, cols, width, idx.ctypes.data, a.ctypes.data, m.ctypes.data, m_item, m_col),
-                *(u.ctypes.data, u_item, v.ctypes.data, v_item, div.ctypes.data),
-                *(out.ctypes.data, o_item, int(small), bounds.ctypes.data),
-            )
-        )
-    return int(bounds[0]), int(bounds[1])
+def _kernel(call: Callable[..., Any], *args: Any) -> Any:
+    """A call of a C kernel (:mod:`tropdeg.native`), its refusals as the engine's exceptions."""
+    try:
+        return call(native.library(), *args)
+    except native.KernelError as exc:
+        if exc.code == native.TIE:
+            raise NotGenericBatch("tie in a ratio test") from None
+        if exc.code == native.REMAINDER:
+            raise Unsupported("internal: an exact division leaves a remainder") from None
+        raise Unsupported("an int64 result overflows") from None
 
 
 @dataclass
@@ -533,7 +467,7 @@ class Engine:
         """
         lib = native.library()
         if lib is not None:
-            return _c_ratio_test(lib, slack, rates)
+            return _kernel(native.ratio_test, slack, rates)
         return Engine._ratio_test_numpy(slack, rates)
 
     @staticmethod
@@ -620,7 +554,7 @@ class Engine:
         )
         lib = native.library()
         if lib is not None:
-            return a, _c_rank_one(lib, idx, a, state, u, col, scale, out, small)
+            return a, _kernel(native.rank_one, idx, a, state, u, col, scale, out, small)
         if small:
             num = a[:, None, None] * state[idx] + u[:, :, None] * col[:, None, :]
             out[...] = _exact_divide(num, scale)
@@ -716,7 +650,7 @@ class Engine:
         pt_w = pt_all[single]
         delta: np.ndarray | None = None
         if lib is not None:  # the ratio tests first, δ for the fresh walks only (memory)
-            row, _ = self._walks_c(lib, lvl, points, pt_w, pairs, full=False)
+            row, _ = self._walks_c(lvl, points, pt_w, pairs, full=False)
             stop = np.nonzero(row >= 0)[0]
             pt, pair, j = pt_w[stop], pairs[stop], row[stop]
         else:
@@ -728,7 +662,7 @@ class Engine:
         fresh = seen.fresh(self._keys(g, ties))
         pt, pair, j, g, ties = (x[fresh] for x in (pt, pair, j, g, ties))
         if delta is None:
-            row, delta = self._walks_c(lib, lvl, points, pt, pair, full=True)
+            row, delta = self._walks_c(lvl, points, pt, pair, full=True)
             if not np.array_equal(row, j):
                 raise Unsupported("internal: a walk changed its blocking row")
         else:
@@ -759,8 +693,8 @@ class Engine:
         lib = native.library()
         if lib is not None:
             u = points.state[pt, :, j]
-            b_slack, b_dir = _c_rank_one(
-                lib, pt, a, points.state, u, delta, scale * index, new, True
+            b_slack, b_dir = _kernel(
+                native.rank_one, pt, a, points.state, u, delta, scale * index, new, True
             )
             last = new[:, m_f + 1]  # −c_F·δ / (c_F·q) = −δ/q, and q is mostly 1
             np.negative(delta, out=last)
@@ -788,7 +722,6 @@ class Engine:
 
     def _walks_c(
         self,
-        lib: Any,
         lvl: _Level,
         points: _Points,
         pt_w: np.ndarray,
@@ -800,27 +733,12 @@ class Engine:
         ``row[w]`` is the blocking row (−1: a ray).  δ (walks, R + n) only if ``full``, else
         an empty array (``enter_walks`` in _kernels.c).
         """
-        rows, n, width = self.rows, self.n, self.width
-        state = points.state
-        m_f = points.ties.shape[1]
-        (s_item, s_dir) = _strides(state)
-        ext = np.concatenate([self.coords, np.arange(width - rows, dtype=Int)])
-        tiecoord = np.ascontiguousarray(self.coords[points.ties], dtype=Int)
-        pt_w = np.ascontiguousarray(pt_w, dtype=Int)
-        pairs = np.ascontiguousarray(pairs, dtype=Int)
-        scale = np.ascontiguousarray(points.scale, dtype=Int)
-        delta = np.empty((len(pt_w) if full else 1, width), dtype=Int)
-        row = np.empty(len(pt_w), dtype=Int)
-        if len(pt_w):
-            _check(
-                lib.enter_walks(
-                    *(len(pt_w), rows, width, m_f, n, pt_w.ctypes.data, pairs.ctypes.data),
-                    *(scale.ctypes.data, state.ctypes.data, s_item, s_dir),
-                    *(lvl.cof_rays.ctypes.data, ext.ctypes.data, tiecoord.ctypes.data),
-                    *(int(full), delta.ctypes.data, row.ctypes.data),
-                )
-            )
-        return row, delta if full else delta[:0]
+        ext = np.concatenate([self.coords, np.arange(self.width - self.rows, dtype=Int)])
+        return _kernel(
+            native.enter_walks,
+            *(pt_w, pairs, points.scale, points.state, lvl.cof_rays, ext),
+            *(self.coords[points.ties], self.rows, full),
+        )
 
     def _walks_numpy(
         self, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray

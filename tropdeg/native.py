@@ -3,6 +3,10 @@
 They are built when tropdeg is installed with a C compiler (``setup.py``; optional).  Without
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact
 steps in numpy.  :func:`library` returns None then; :func:`status` says which is in use.
+
+:func:`ratio_test`, :func:`enter_walks` and :func:`rank_one` marshal numpy arrays (int64, last
+axis contiguous; strides are passed in elements) and raise :class:`KernelError` with the
+kernel's return code when it refuses.
 """
 
 from __future__ import annotations
@@ -12,6 +16,9 @@ import importlib.machinery
 import os
 from functools import cache
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 # The kernels' return codes (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW = 0, 1, 2, 3
@@ -63,3 +70,113 @@ def status() -> str:
     if os.environ.get("TROPDEG_KERNELS", "").lower() == "numpy":
         return "numpy (TROPDEG_KERNELS=numpy)"
     return "numpy (the C kernels are not built: reinstall tropdeg with a C compiler)"
+
+
+class KernelError(Exception):
+    """A kernel refused: ``code`` is TIE (ξ not generic), REMAINDER or OVERFLOW."""
+
+    def __init__(self, code: int) -> None:
+        super().__init__(code)
+        self.code = code
+
+
+def _run(code: int) -> None:
+    if code != OK:
+        raise KernelError(code)
+
+
+def _strides(a: np.ndarray) -> tuple[int, ...]:
+    """The strides of ``a`` in elements, but the last (which must be 1)."""
+    if a.dtype != np.int64 or a.strides[-1] != a.itemsize:
+        raise ValueError("internal: a kernel argument is not int64 with a contiguous last axis")
+    return tuple(x // a.itemsize for x in a.strides[:-1])
+
+
+def _int64(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+def ratio_test(lib: Any, slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
+    """For slack (k, R) and rates (k, d, R): the blocking row of each direction (−1: a ray)."""
+    k, d, rows = rates.shape
+    out = np.empty((k, d), dtype=np.int64)
+    if k and d:
+        (s_item,), (r_item, r_dir) = _strides(slack), _strides(rates)
+        _run(
+            lib.ratio_test(
+                *(k, d, rows, slack.ctypes.data, s_item, rates.ctypes.data, r_item, r_dir),
+                out.ctypes.data,
+            )
+        )
+    return out
+
+
+def enter_walks(
+    lib: Any,
+    pt: np.ndarray,
+    ray: np.ndarray,
+    scale: np.ndarray,
+    state: np.ndarray,
+    rays: np.ndarray,
+    ext: np.ndarray,
+    tiecoord: np.ndarray,
+    rows: int,
+    full: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The walks from the points pt[w] (scale, state) along rays[ray[w]]: (row, δ).
+
+    ``row[w]`` is the blocking row (−1: a ray); δ (walks, width) only if ``full``, else an
+    empty array.  ``ext`` maps the entries of δ to ambient coordinates, ``tiecoord`` the ties
+    of every point.
+    """
+    pt, ray, scale, ext, tiecoord = (_int64(x) for x in (pt, ray, scale, ext, tiecoord))
+    rays = _int64(rays)
+    nw, width, (n, m) = len(pt), len(ext), (rays.shape[1], tiecoord.shape[1])
+    delta = np.empty((nw if full else 1, width), dtype=np.int64)
+    row = np.empty(nw, dtype=np.int64)
+    if nw:
+        s_item, s_dir = _strides(state)
+        _run(
+            lib.enter_walks(
+                *(nw, rows, width, m, n, pt.ctypes.data, ray.ctypes.data, scale.ctypes.data),
+                *(state.ctypes.data, s_item, s_dir, rays.ctypes.data, ext.ctypes.data),
+                *(tiecoord.ctypes.data, int(full), delta.ctypes.data, row.ctypes.data),
+            )
+        )
+    return row, delta if full else delta[:0]
+
+
+def rank_one(
+    lib: Any,
+    idx: np.ndarray,
+    a: np.ndarray,
+    m: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    div: np.ndarray,
+    out: np.ndarray,
+    small: bool,
+) -> tuple[int, int]:
+    """out[i] = (a_i·M[idx_i] + u_i ⊗ v_i) / div_i, exactly.
+
+    M (·, C, W), u (k, C), v (k, W), out (k, C', W) with C' ≥ C (columns C.. are left alone).
+    ``small``: |a·M| + |u·v| < 2^62 is known, so int64 suffices.  Returns the bounds max |out|
+    over column 0 and over the columns 1..C − 1.
+    """
+    k, cols = u.shape
+    width = m.shape[2]
+    bounds = np.zeros(2, dtype=np.int64)
+    if k:
+        idx, a, div = (_int64(x) for x in (idx, a, div))
+        (m_item, m_col), (u_item,), (v_item,) = _strides(m), _strides(u), _strides(v)
+        o_item, o_col = _strides(out)
+        if o_col != width or out.shape[0] != k:
+            raise ValueError("internal: the output of rank_one has the wrong layout")
+        _run(
+            lib.rank_one(
+                *(k, cols, width, idx.ctypes.data, a.ctypes.data, m.ctypes.data, m_item, m_col),
+                *(u.ctypes.data, u_item, v.ctypes.data, v_item, div.ctypes.data),
+                *(out.ctypes.data, o_item, int(small), bounds.ctypes.data),
+            )
+        )
+    return int(bounds[0]), int(bounds[1])
