@@ -2,9 +2,10 @@
 """Time every degree of Tables 1-3 with the tropical engine, against Macaulay2 in the same run.
 
 Run from a cold process (``python benchmarks/tables.py``): the first entry pays for importing
-tropdeg and loading its fan from ``fans/``.  For each entry it prints the tropical time (the
-full ``tropdeg.degree`` call, two independent translates ξ as users get it) and, where
-Macaulay2 is installed, the time of the fastest finite-field baseline we know for one random
+tropdeg, and the first entry of each model for loading its fan from ``fans/``.  For each entry
+it prints the tropical time (the full ``tropdeg.degree`` call as users make it: one translate
+ξ, certified generic by the run) and, where Macaulay2 is installed, the time of the fastest
+finite-field baseline we know for one random
 linear section of the same X_[u] (F4 over Z/65521 with the torus imposed by a Rabinowitsch
 variable, :mod:`tropdeg.section`) and the ratio baseline / tropical.
 
@@ -25,6 +26,7 @@ START = time.perf_counter()
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import tropdeg  # noqa: E402
+from tropdeg import native  # noqa: E402
 from tropdeg.config import radial  # noqa: E402
 
 CONFIGS = {
@@ -53,6 +55,7 @@ def main() -> int:
     use_m2 = not args.no_m2 and shutil.which("M2") is not None
     if use_m2:
         from tropdeg.section import section_count
+    print(f"engine inner loops: {native.status()}")
     print(f"{'entry':<9}{'degree':>7}{'tropical s':>12}{'M2 s':>9}{'M2/trop':>9}")
     total = 0.0
     ratios = []
