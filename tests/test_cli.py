@@ -61,6 +61,11 @@ def test_degree_text_and_json(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["degree"] == 8 and data["dim"] == 8 and data["N"] == 11
     assert data["proposition_3_1_bound"] == 9
+    assert data["translates"] == 1
+    assert (
+        main(["degree", "--model", "F", "--u", "examples/table1_v.json", "--seeds", "1", "2"]) == 0
+    )
+    assert "2 independent translates agree" in capsys.readouterr().out
 
 
 def test_certificate_lists_the_terms(tmp_path, capsys):

@@ -65,6 +65,7 @@ class DegreeResult:
             "proposition_3_1_bound": self.bound,
             "bound_attained": None if self.bound is None else self.bound == self.degree,
             "method": self.method,
+            **({"translates": len(self.counts)} if self.counts else {}),
             "seconds": round(self.seconds, 4),
             **({"chow_point": list(self.chow_point)} if self.chow_point else {}),
             **(
@@ -88,6 +89,11 @@ class DegreeResult:
         return {
             **self.to_json(),
             "convention": "min",
+            "genericity": (
+                "every decision of the run was a strict sign of a linear form in xi, so the "
+                "count is the one for the generic perturbation xi + (e, e^2, ...) "
+                "(tropdeg.intersection)"
+            ),
             "counts": [
                 {
                     "xi": list(c.xi),
