@@ -66,12 +66,12 @@ def generic_xi(fan: Fan, config: Configuration, seed: int) -> tuple[list[int], I
 def with_numpy(run: Callable[[], IntersectionCount]) -> IntersectionCount:
     """Run with the numpy inner loops instead of the C kernels."""
     os.environ["TROPDEG_KERNELS"] = "numpy"
-    native.library.cache_clear()
+    native.reload()
     try:
         return run()
     finally:
         del os.environ["TROPDEG_KERNELS"]
-        native.library.cache_clear()
+        native.reload()
 
 
 def best_time(run: Callable[[], IntersectionCount], repeat: int) -> tuple[float, IntersectionCount]:

@@ -143,3 +143,28 @@ def test_special_translates_are_refused_not_counted(engine, special):
     }[special]
     with pytest.raises(NotGeneric):
         count(fan, config, xi, engine=engine)
+
+
+def test_w_from_the_rows_of_exponent_zero_is_exact_for_large_scales():
+    """c·w = S_(i,0) + c·ξ_(i,0) is formed with Python integers when int64 could overflow."""
+    import numpy as np
+
+    from tropdeg.batched import Engine, _Points
+
+    fan = tropical_variety("F").fan
+    config = radial(1, 1)
+    xi = _xi(config, 1)
+    engine = Engine(fan, config, xi)
+    c = 2**33 + 1
+    state = np.zeros((1, 6, engine.width), dtype=np.int64)
+    state[0, 0, engine.w_rows] = c
+    points = _Points(
+        np.zeros(1, dtype=np.int64),
+        np.zeros((1, 5), dtype=np.int64),
+        np.array([c]),
+        state,
+        np.full(1, -1),
+    )
+    z, bound = engine._w(points, np.array([0]))
+    assert [int(x) for x in z[0]] == [c + c * xi[j] for j in engine.w_rows]
+    assert bound >= max(abs(int(x)) for x in z[0])

@@ -20,7 +20,11 @@ def _xi(config, seed):
     return [rng.randrange(2**31 - 1) for _ in range(config.N + 1)]
 
 
-@pytest.mark.parametrize(("name", "config"), [("E", radial(1, 1)), ("G", radial(2, 2))])
+@pytest.mark.parametrize(
+    ("name", "config"),
+    [("E", radial(1, 1)), ("G", radial(2, 2)), ("E", radial(1, 1).shifted((1, 1)))],
+    ids=["E-t2", "G-t3", "E-t2-shifted"],
+)
 def test_kernels_and_numpy_find_the_same_terms(name, config, monkeypatch):
     fan = tropical_variety(name).fan
     xi = _xi(config, 11)
@@ -97,11 +101,41 @@ def test_rank_one_refuses_a_remainder_and_an_overflow():
 
 def test_numpy_can_be_chosen(monkeypatch):
     monkeypatch.setenv("TROPDEG_KERNELS", "numpy")
-    native.library.cache_clear()
+    native.reload()
     try:
         assert native.library() is None
         assert native.status().startswith("numpy")
     finally:
         monkeypatch.delenv("TROPDEG_KERNELS")
-        native.library.cache_clear()
+        native.reload()
     assert native.status() == "C kernels"
+
+
+def test_a_tie_above_the_minimum_is_no_tie():
+    lib = native.library()
+    slack = np.array([[3, 3, 1]], dtype=np.int64)
+    rates = np.array([[[-1, -1, -1]]], dtype=np.int64)  # 3 = 3 > 1: row 2 blocks first
+    assert native.ratio_test(lib, slack, rates).tolist() == [[2]]
+    assert batched.Engine._ratio_test_numpy(slack, rates).tolist() == [[2]]
+
+
+def test_out_of_range_arguments_are_refused_before_the_call():
+    lib = native.library()
+    one = np.ones(1, dtype=np.int64)
+    m = np.zeros((1, 1, 1), dtype=np.int64)
+    zero = np.zeros((1, 1), dtype=np.int64)
+    out = np.empty((1, 1, 1), dtype=np.int64)
+    with pytest.raises(ValueError, match="index"):
+        native.rank_one(lib, 5 * one, one, m, zero, zero, one, out, True)
+
+
+def test_stale_kernels_are_not_used(monkeypatch):
+    monkeypatch.setattr(native, "ABI", native.ABI + 1)
+    native.reload()
+    try:
+        assert native.library() is None
+        assert "out of date" in native.status()
+    finally:
+        monkeypatch.undo()
+        native.reload()
+    assert native.library() is not None

@@ -19,12 +19,17 @@ typedef __int128 i128;
 #define OVERFLOW 3
 #define LIMIT ((int64_t)1 << 62)
 
+/* The version of the calling convention below; tropdeg/native.py refuses any other. */
+#define ABI 2
+int tropdeg_kernels_abi(void) { return ABI; }
+
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
 
 /* The ratio test of one direction: the row j minimising slack[j] / -rate[j] over rate[j] < 0,
  * compared exactly by cross-multiplication.  *out = j, or -1 if no row blocks (a ray). */
 static int ratio_one(int64_t rows, const int64_t *slack, const int64_t *rate, int64_t *out) {
     int64_t best = -1, num = 0, den = 1;
+    int tie = 0; /* another row attains the current minimum */
     for (int64_t j = 0; j < rows; j++) {
         if (rate[j] >= 0) continue;
         int64_t n = slack[j], d = -rate[j];
@@ -34,11 +39,12 @@ static int ratio_one(int64_t rows, const int64_t *slack, const int64_t *rate, in
         }
         i128 lhs = (i128)n * den, rhs = (i128)num * d;
         if (lhs < rhs) {
-            best = j, num = n, den = d;
+            best = j, num = n, den = d, tie = 0;
         } else if (lhs == rhs) {
-            return TIE;
+            tie = 1;
         }
     }
+    if (tie) return TIE; /* only a tie at the minimum: one above it does not matter */
     *out = best;
     return OK;
 }

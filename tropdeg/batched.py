@@ -451,11 +451,13 @@ class Engine:
         return np.concatenate([faces[:, None], rows if which is None else rows[which]], axis=1)
 
     def _w(self, points: _Points, idx: np.ndarray) -> tuple[np.ndarray, int]:
-        """c·w(v) for the points ``points[idx]``, and a bound on its entries."""
+        """c·w(v) for the points ``points[idx]`` (Python integers if it may not fit), a bound."""
         z = points.state[idx, 0][:, self.w_rows]
+        bound = points.bound + points.scale_bound * _bound(self.xi_w)
         if self.width == self.rows:  # rows (i, 0) hold c·(w_i − ξ_(i,0))
-            z += points.scale[idx, None] * self.xi_w
-        return z, points.bound + points.scale_bound * _bound(self.xi_w)
+            shift = points.scale[idx, None] * self.xi_w.astype(object)
+            z = z + shift if bound >= LIMIT else z + shift.astype(Int)
+        return z, bound
 
     @staticmethod
     def _ratio_test(slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
@@ -493,15 +495,17 @@ class Engine:
         threshold = np.where(blocked, top * (1 - MARGIN), np.inf)
         near = speed >= threshold[:, :, None]
         for i, p in zip(*np.nonzero(np.count_nonzero(near, axis=2) > 1), strict=True):
-            winner, value = -1, None
+            winner, value, tie = -1, None, False
             for j in np.nonzero(near[i, p])[0]:  # exact: slack_j / −rate_j, rate_j < 0
                 num, den = int(slack[i, j]), -int(rates[i, p, j])
                 if den <= 0:
                     continue
                 if value is None or num * value[1] < value[0] * den:
-                    winner, value = int(j), (num, den)
+                    winner, value, tie = int(j), (num, den), False
                 elif num * value[1] == value[0] * den:
-                    raise NotGenericBatch("tie in a ratio test")
+                    tie = True
+            if tie:  # a tie at the minimum (one above it does not matter)
+                raise NotGenericBatch("tie in a ratio test")
             result[i, p] = winner
         return result
 
@@ -571,12 +575,16 @@ class Engine:
         return a, (_bound(out[:, 0]), _bound(out[:, 1:]))
 
     def _check_slacks(self, state: np.ndarray, m: int) -> None:
-        """The m tie rows have slack 0 and the others positive (else ξ is not generic)."""
+        """The m tie rows have slack 0 and the others positive.
+
+        A strict ratio test makes exactly one new row tight, so anything else is an error of
+        the engine, not of ξ (the exact engine then takes over).
+        """
         slack = state[:, 0, : self.rows]
         if np.any(slack < 0):
             raise Unsupported("internal: an infeasible vertex")
         if np.any(np.count_nonzero(slack == 0, axis=1) != m):
-            raise NotGenericBatch("degenerate vertex")
+            raise Unsupported("internal: a vertex with a second new tight row")
 
     # ------------------------------------------------------------------ levels
 
@@ -682,7 +690,13 @@ class Engine:
         if not np.all(inside):
             raise Unsupported("internal: an entering walk left its face")
         # the step into G: [M_F | δ] pivoted on (row j, column m_F + 1), divided by c_F·q
-        if not _fits((b_delta, b_big), (b_big, b_delta), (points.scale_bound, b_delta)):
+        index_bound = int(lvl.cof_index.max()) if len(lvl.cof_index) else 1
+        if not _fits(
+            (b_delta, b_big),
+            (b_big, b_delta),
+            (points.scale_bound, b_delta),
+            (points.scale_bound, index_bound),
+        ):
             raise Unsupported("an entering step could overflow")
         index = lvl.cof_index[pair]
         scale = points.scale[pt]

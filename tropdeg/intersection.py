@@ -34,17 +34,21 @@ means that ξ is not generic: :class:`NotGeneric` is raised and the caller draws
 linear forms in ξ whose coefficients depend on the combinatorial state alone: the slacks
 c·(Φ(v) − ξ)_j and the coordinates c·w(v) of a vertex v with tie set T are linear in ξ (v solves
 A_T z = ξ_T), a ratio comparison S_j/a_j < S_j'/a_j' is sign(S_j·a_j' − S_j'·a_j) with rates a
-that do not depend on ξ, and a relint test is the sign of h·w(v).  Every such sign is computed
-exactly, and a zero raises NotGeneric.  (Slacks need no separate check: a walk keeps its tie rows
-tight, a strict ratio test makes exactly one new row tight, and the start has every other slack
-positive, so every vertex met has exactly |T| zero slacks; :mod:`tropdeg.batched` also checks
-it.)  Let ξ(ε) = ξ + (ε, ε², …, ε^{N+1}).  A run that finishes has made finitely many decisions,
-all strict, so for every small ε > 0 the run for ξ(ε) makes the same decisions and returns the
-same terms (the determinants do not depend on ξ).  The translates that are not generic lie in a
-finite union of hyperplanes α·ξ = β, and α·ξ(ε) − β is a nonzero polynomial in ε for α ≠ 0,
-so ξ(ε) is generic for every small ε > 0.  Hence the terms of a finished run are the stable
-intersection for a generic translate: one ξ is a proof, and a second ξ is an independent check
-of the implementation, not of genericity.
+that do not depend on ξ, and a relint test is the sign of h·w(v).  (The descent to the first
+vertex starts at t·1 with t = max ξ + 1, which is linear in ξ where the maximum is attained;
+that choice only places the start, whose vertex is then verified exactly.)  Every such sign is
+computed exactly, and a zero raises NotGeneric.  (Slacks need no separate check: a walk keeps
+its tie rows tight, a strict ratio test makes exactly one new row tight, and the start has
+every other slack positive, so every vertex met has exactly |T| zero slacks; :mod:`tropdeg.batched`
+checks it as an internal error.)  Let ξ(ε) = ξ + (ε, ε², …, ε^{N+1}).  A run that finishes has
+made finitely many decisions, all strict, so for every small ε > 0 the run for ξ(ε) makes the
+same decisions and returns the same terms (the determinants do not depend on ξ).  The
+translates that are not generic — for the stable intersection, and for what the walk assumes:
+every P_G simple, edges crossing the boundary of a cone in the relative interior of a facet —
+lie in a finite union of hyperplanes α·ξ = β, and α·ξ(ε) − β is a nonzero polynomial in ε for
+α ≠ 0, so ξ(ε) is generic for every small ε > 0.  Hence the terms of a finished run are the
+stable intersection for a generic translate: one ξ is a proof, and a second ξ is an
+independent check of the implementation, not of genericity.
 """
 
 from __future__ import annotations
@@ -150,7 +154,7 @@ class _Problem:
         """Move from ``point`` along ``direction`` to the first new tight row (None: a ray)."""
         rates = self.phi * direction
         best: flint.fmpq | None = None
-        best_j = -1
+        best_j, tie = -1, False
         for j in range(self.rows):
             if j in tied:
                 continue
@@ -158,9 +162,11 @@ class _Problem:
             if rate < 0:
                 t = slack[j] / (-rate)
                 if best is None or t < best:
-                    best, best_j = t, j
+                    best, best_j, tie = t, j, False
                 elif t == best:
-                    raise NotGeneric("tie in a ratio test")
+                    tie = True
+        if tie:  # a tie at the minimum (one above it does not matter)
+            raise NotGeneric("tie in a ratio test")
         if best is None:
             return None
         return best_j, point + direction * best

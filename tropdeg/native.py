@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-# The kernels' return codes (see _kernels.c).
+# The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW = 0, 1, 2, 3
+ABI = 2
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -45,31 +46,41 @@ def _path() -> Path | None:
 
 
 @cache
-def library() -> ctypes.CDLL | None:
-    """The loaded kernels, or None (not built, or disabled by TROPDEG_KERNELS=numpy)."""
+def _load() -> tuple[ctypes.CDLL | None, str]:
+    """The kernels and "C kernels", or None and why numpy runs instead."""
     if os.environ.get("TROPDEG_KERNELS", "").lower() == "numpy":
-        return None
+        return None, "numpy (TROPDEG_KERNELS=numpy)"
     path = _path()
     if path is None:
-        return None
+        return None, "numpy (the C kernels are not built: reinstall tropdeg with a C compiler)"
     try:
         lib = ctypes.CDLL(str(path))
-    except OSError:
-        return None
+        version = lib.tropdeg_kernels_abi
+    except (OSError, AttributeError) as exc:
+        return None, f"numpy (the C kernels at {path} do not load: {exc})"
+    version.restype = ctypes.c_int
+    if version() != ABI:
+        return None, f"numpy (the C kernels at {path} are out of date: reinstall tropdeg)"
     for name, argtypes in _SIGNATURES.items():
         fn = getattr(lib, name)
         fn.argtypes = argtypes
         fn.restype = ctypes.c_int
-    return lib
+    return lib, "C kernels"
+
+
+def library() -> ctypes.CDLL | None:
+    """The loaded kernels, or None (not built, out of date, or TROPDEG_KERNELS=numpy)."""
+    return _load()[0]
 
 
 def status() -> str:
     """'C kernels' or 'numpy (…why…)', for messages and benchmarks."""
-    if library() is not None:
-        return "C kernels"
-    if os.environ.get("TROPDEG_KERNELS", "").lower() == "numpy":
-        return "numpy (TROPDEG_KERNELS=numpy)"
-    return "numpy (the C kernels are not built: reinstall tropdeg with a C compiler)"
+    return _load()[1]
+
+
+def reload() -> None:
+    """Forget the loaded kernels, e.g. after changing TROPDEG_KERNELS."""
+    _load.cache_clear()
 
 
 class KernelError(Exception):
@@ -92,6 +103,15 @@ def _strides(a: np.ndarray) -> tuple[int, ...]:
     return tuple(x // a.itemsize for x in a.strides[:-1])
 
 
+def _require(ok: bool, what: str) -> None:
+    if not ok:
+        raise ValueError(f"internal: bad kernel arguments ({what})")
+
+
+def _within(index: np.ndarray, size: int) -> bool:
+    return not len(index) or (int(index.min()) >= 0 and int(index.max()) < size)
+
+
 def _int64(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.int64)
 
@@ -99,6 +119,7 @@ def _int64(a: np.ndarray) -> np.ndarray:
 def ratio_test(lib: Any, slack: np.ndarray, rates: np.ndarray) -> np.ndarray:
     """For slack (k, R) and rates (k, d, R): the blocking row of each direction (−1: a ray)."""
     k, d, rows = rates.shape
+    _require(slack.shape[0] == k and slack.shape[1] >= rows, "ratio_test: slack shape")
     out = np.empty((k, d), dtype=np.int64)
     if k and d:
         (s_item,), (r_item, r_dir) = _strides(slack), _strides(rates)
@@ -132,6 +153,10 @@ def enter_walks(
     pt, ray, scale, ext, tiecoord = (_int64(x) for x in (pt, ray, scale, ext, tiecoord))
     rays = _int64(rays)
     nw, width, (n, m) = len(pt), len(ext), (rays.shape[1], tiecoord.shape[1])
+    _require(len(ray) == nw and len(scale) == len(state) == len(tiecoord), "enter_walks: lengths")
+    _require(state.shape[1] > m and state.shape[2] >= width >= rows, "enter_walks: state shape")
+    _require(_within(pt, len(state)) and _within(ray, len(rays)), "enter_walks: an index")
+    _require(_within(ext, n) and _within(tiecoord, n), "enter_walks: a coordinate")
     delta = np.empty((nw if full else 1, width), dtype=np.int64)
     row = np.empty(nw, dtype=np.int64)
     if nw:
@@ -165,6 +190,9 @@ def rank_one(
     """
     k, cols = u.shape
     width = m.shape[2]
+    _require(len(idx) == len(a) == len(div) == k and v.shape == (k, width), "rank_one: lengths")
+    _require(m.shape[1] >= cols and out.shape[1] >= cols, "rank_one: columns")
+    _require(_within(np.asarray(idx), len(m)), "rank_one: an index")
     bounds = np.zeros(2, dtype=np.int64)
     if k:
         idx, a, div = (_int64(x) for x in (idx, a, div))
