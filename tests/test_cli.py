@@ -62,6 +62,7 @@ def test_degree_text_and_json(capsys):
     assert data["degree"] == 8 and data["dim"] == 8 and data["N"] == 11
     assert data["proposition_3_1_bound"] == 9
     assert data["translates"] == 1
+    assert data["engine"].startswith("batched")
     assert (
         main(["degree", "--model", "F", "--u", "examples/table1_v.json", "--seeds", "1", "2"]) == 0
     )

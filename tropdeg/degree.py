@@ -65,7 +65,11 @@ class DegreeResult:
             "proposition_3_1_bound": self.bound,
             "bound_attained": None if self.bound is None else self.bound == self.degree,
             "method": self.method,
-            **({"translates": len(self.counts)} if self.counts else {}),
+            **(
+                {"translates": len(self.counts), "engine": self.counts[0].engine}
+                if self.counts
+                else {}
+            ),
             "seconds": round(self.seconds, 4),
             **({"chow_point": list(self.chow_point)} if self.chow_point else {}),
             **(
@@ -97,6 +101,7 @@ class DegreeResult:
             "counts": [
                 {
                     "xi": list(c.xi),
+                    "engine": c.engine,
                     "total": c.total,
                     "terms": [
                         {

@@ -55,11 +55,11 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import flint
 
-from tropdeg import lattice
+from tropdeg import lattice, native
 from tropdeg.config import Configuration
 from tropdeg.errors import DimensionError, FanError
 from tropdeg.fan import Convention, Face, Fan, _independent_rays
@@ -90,6 +90,8 @@ class IntersectionCount:
 
     xi: tuple[int, ...]
     terms: tuple[Term, ...]
+    # which engine found the terms: "batched (C kernels)", "batched (numpy …)" or "rational"
+    engine: str = field(default="rational", compare=False)
 
     @property
     def total(self) -> int:
@@ -242,11 +244,14 @@ def _count_batched(
     found = engine.run(start, progress)
     if not found and not _some_cone_injective(problem, fan.face_lattice().levels[-1]):
         raise _dimension_error(config)
-    return _terms(fan, xi, found)
+    return _terms(fan, xi, found, f"batched ({native.status()})")
 
 
 def _terms(
-    fan: Fan, xi: Sequence[int], found: Sequence[tuple[int, tuple[int, ...], int]]
+    fan: Fan,
+    xi: Sequence[int],
+    found: Sequence[tuple[int, tuple[int, ...], int]],
+    engine: str,
 ) -> IntersectionCount:
     """The terms m_σ·|det A_σ[T]| from (cone, T, |det| in the face basis of σ).
 
@@ -263,7 +268,7 @@ def _terms(
         if det % index[idx]:
             raise FanError("internal: determinant is not divisible by the lattice index")
         terms.append(Term(idx, tied, fan.multiplicities[idx], det // index[idx]))
-    return IntersectionCount(tuple(int(x) for x in xi), tuple(terms))
+    return IntersectionCount(tuple(int(x) for x in xi), tuple(terms), engine)
 
 
 def _count_rational(
@@ -304,7 +309,7 @@ def _count_rational(
             found.extend(
                 (idx, tied, abs(int(_submatrix(a_face, tied).det()))) for tied, _ in points
             )
-    return _terms(fan, xi, found)
+    return _terms(fan, xi, found, "rational")
 
 
 def _dimension_error(config: Configuration) -> DimensionError:
