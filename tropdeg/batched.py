@@ -704,7 +704,6 @@ class Engine:
         # room for the breadth-first search that follows (it adds a few percent here)
         store = _Store(m_f + 1, m_f + 2, width, capacity=len(g) + len(g) // 4 + 64)
         new = store.reserve(len(g))
-        lib = native.library()
         if lib is not None:
             u = points.state[pt, :, j]
             b_slack, b_dir = _kernel(
