@@ -455,8 +455,11 @@ class Engine:
         z = points.state[idx, 0][:, self.w_rows]
         bound = points.bound + points.scale_bound * _bound(self.xi_w)
         if self.width == self.rows:  # rows (i, 0) hold c·(w_i − ξ_(i,0))
-            shift = points.scale[idx, None] * self.xi_w.astype(object)
-            z = z + shift if bound >= LIMIT else z + shift.astype(Int)
+            scale = points.scale[idx, None]
+            if bound < LIMIT:
+                z += scale * self.xi_w
+            else:
+                z = z.astype(object) + scale.astype(object) * self.xi_w.astype(object)
         return z, bound
 
     @staticmethod
