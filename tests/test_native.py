@@ -139,3 +139,30 @@ def test_stale_kernels_are_not_used(monkeypatch):
         monkeypatch.undo()
         native.reload()
     assert native.library() is not None
+
+
+def test_key_set_finds_first_occurrences_across_inserts(monkeypatch):
+    """The C hash set against the numpy sort-based bookkeeping it replaces."""
+    rng = np.random.default_rng(2)
+    hashed = batched._Seen()
+    assert hashed.hashed is not None
+    monkeypatch.setattr(native, "library", lambda: None)
+    plain = batched._Seen()
+    assert plain.hashed is None
+    for size in (5, 300, 4000, 20000):  # the table grows several times
+        keys = rng.integers(0, 3 * size, size=size).astype(np.int64) << 20
+        assert np.array_equal(hashed.fresh(keys), plain.fresh(keys))
+
+
+def test_key_counts_match_the_sorting_route(monkeypatch):
+    rng = np.random.default_rng(3)
+    keys = rng.integers(0, 5000, size=6000).astype(np.int64)
+    keys = keys[np.bincount(keys)[keys] <= 2]  # at most twice each
+    thrice = np.array([7, 3, 7, 7], dtype=np.int64)
+    single = batched._unique_mask(keys)
+    with pytest.raises(batched.Unsupported, match="three times"):
+        batched._unique_mask(thrice)
+    monkeypatch.setattr(native, "library", lambda: None)
+    assert np.array_equal(single, batched._unique_mask(keys))
+    with pytest.raises(batched.Unsupported, match="three times"):
+        batched._unique_mask(thrice)

@@ -20,7 +20,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/native.py refuses any other. */
-#define ABI 2
+#define ABI 3
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -169,5 +169,57 @@ int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const i
     }
     bounds[0] = b0;
     bounds[1] = b1;
+    return OK;
+}
+
+/* Hash sets of non-negative int64 keys: open addressing with linear probing in a table of
+ * capacity cap (a power of two, kept at most half full by the caller); empty slots hold -1. */
+static uint64_t slot_of(int64_t key, int64_t cap) {
+    uint64_t x = (uint64_t)key; /* the splitmix64 finaliser */
+    x ^= x >> 30;
+    x *= 0xbf58476d1ce4e5b9ULL;
+    x ^= x >> 27;
+    x *= 0x94d049bb133111ebULL;
+    x ^= x >> 31;
+    return x & (uint64_t)(cap - 1);
+}
+
+/* Insert keys[0..n) into the set; fresh[h++] = i for every key not in it before (the first
+ * occurrence of a new key), *count = h. */
+int insert_keys(int64_t n, const int64_t *keys, int64_t *table, int64_t cap, int64_t *fresh,
+                int64_t *count) {
+    int64_t h = 0;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t key = keys[i];
+        if (key < 0) return OVERFLOW;
+        uint64_t s = slot_of(key, cap);
+        while (table[s] != -1 && table[s] != key) s = (s + 1) & (uint64_t)(cap - 1);
+        if (table[s] == -1) {
+            table[s] = key;
+            fresh[h++] = i;
+        }
+    }
+    *count = h;
+    return OK;
+}
+
+/* mult[i] = the number of occurrences of keys[i] among keys[0..n), with an empty table and a
+ * zeroed counts array of capacity cap as scratch. */
+int key_counts(int64_t n, const int64_t *keys, int64_t *table, int64_t *counts, int64_t cap,
+               int64_t *mult) {
+    for (int64_t pass = 0; pass < 2; pass++) {
+        for (int64_t i = 0; i < n; i++) {
+            int64_t key = keys[i];
+            if (key < 0) return OVERFLOW;
+            uint64_t s = slot_of(key, cap);
+            while (table[s] != -1 && table[s] != key) s = (s + 1) & (uint64_t)(cap - 1);
+            if (pass == 0) {
+                table[s] = key;
+                counts[s]++;
+            } else {
+                mult[i] = counts[s];
+            }
+        }
+    }
     return OK;
 }

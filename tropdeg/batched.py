@@ -317,6 +317,8 @@ class _Seen:
     def __init__(self) -> None:
         self.keys = np.zeros(0, dtype=Int)
         self.wide: set[bytes] = set()
+        lib = native.library()
+        self.hashed = native.KeySet(lib) if lib is not None else None
 
     def fresh(self, keys: np.ndarray) -> np.ndarray:
         """Indices of the first occurrence of each key not met before; records them."""
@@ -328,6 +330,8 @@ class _Seen:
                     self.wide.add(b)
                     out.append(i)
             return np.array(out, dtype=np.int64)
+        if self.hashed is not None:
+            return self.hashed.insert(keys)
         uniq, first = np.unique(keys, return_index=True)
         if len(self.keys):
             pos = np.minimum(np.searchsorted(self.keys, uniq), len(self.keys) - 1)
@@ -861,6 +865,12 @@ def _unique_mask(keys: np.ndarray) -> np.ndarray:
         if np.any(multiplicity > 2):
             raise Unsupported("internal: a line meets the boundary of a cone three times")
         return np.asarray(multiplicity[inverse.reshape(-1)] == 1)
+    lib = native.library()
+    if lib is not None:
+        counts = _kernel(native.key_counts, keys)
+        if len(keys) and int(counts.max()) > 2:
+            raise Unsupported("internal: a line meets the boundary of a cone three times")
+        return np.asarray(counts == 1)
     order = np.argsort(keys)
     ordered = keys[order]
     same = ordered[1:] == ordered[:-1]  # same[i]: positions i and i + 1 agree

@@ -22,7 +22,7 @@ import numpy as np
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW = 0, 1, 2, 3
-ABI = 2
+ABI = 3
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -33,6 +33,8 @@ _SIGNATURES = {
     # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; div, out, o_item, small,
     # bounds
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, *[_I64] * 2, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
+    "insert_keys": [_I64, _PTR, _PTR, _I64, _PTR, _PTR],
+    "key_counts": [_I64, _PTR, _PTR, _PTR, _I64, _PTR],
 }
 
 
@@ -208,3 +210,65 @@ def rank_one(
             )
         )
     return int(bounds[0]), int(bounds[1])
+
+
+def _capacity(n: int) -> int:
+    """A power of two at least 2n (a hash table at most half full)."""
+    return 1 << max(4, (2 * n - 1).bit_length())
+
+
+class KeySet:
+    """A growing set of non-negative int64 keys (a hash table in C)."""
+
+    def __init__(self, lib: Any) -> None:
+        self.lib = lib
+        self.size = 0
+        self.table = np.full(_capacity(0), -1, dtype=np.int64)
+
+    def insert(self, keys: np.ndarray) -> np.ndarray:
+        """Indices (increasing) of the first occurrence of each key not in the set; adds them."""
+        keys = _int64(keys)
+        if len(self.table) < _capacity(self.size + len(keys)):
+            old = self.table[self.table >= 0]
+            self.table = np.full(_capacity(self.size + len(keys)), -1, dtype=np.int64)
+            self.size = 0
+            self._insert(old)
+        return self._insert(keys)
+
+    def _insert(self, keys: np.ndarray) -> np.ndarray:
+        fresh = np.empty(len(keys), dtype=np.int64)
+        count = np.zeros(1, dtype=np.int64)
+        if len(keys):
+            _run(
+                self.lib.insert_keys(
+                    len(keys),
+                    keys.ctypes.data,
+                    self.table.ctypes.data,
+                    len(self.table),
+                    fresh.ctypes.data,
+                    count.ctypes.data,
+                )
+            )
+        self.size += int(count[0])
+        return fresh[: int(count[0])]
+
+
+def key_counts(lib: Any, keys: np.ndarray) -> np.ndarray:
+    """The number of occurrences of each key among ``keys`` (non-negative int64)."""
+    keys = _int64(keys)
+    cap = _capacity(len(keys))
+    table = np.full(cap, -1, dtype=np.int64)
+    counts = np.zeros(cap, dtype=np.int64)
+    mult = np.empty(len(keys), dtype=np.int64)
+    if len(keys):
+        _run(
+            lib.key_counts(
+                len(keys),
+                keys.ctypes.data,
+                table.ctypes.data,
+                counts.ctypes.data,
+                cap,
+                mult.ctypes.data,
+            )
+        )
+    return mult
