@@ -58,14 +58,15 @@ S_j / −D[j, p] exactly.  An exact tie, a point on a wall, or a second zero sla
 :class:`NotGenericBatch`.  The determinants reported for the maximal cones are recomputed with
 flint in the fan's face basis (see :meth:`Engine.run`).
 
-**Two implementations of the inner loops.**  The ratio tests, the entering walks and the
-rank-one updates run in C (``tropdeg/_kernels.c`` via :mod:`tropdeg.native`) when it is built:
-one pass each, ratios compared by cross-multiplication in 128 bits, divisions by the inverse of
-the odd part modulo 2^64 checked by multiplying back, every result checked to fit.  Otherwise
-numpy runs the same steps: floating point proposes a ratio-test minimum, certified when the
-runner-up is larger by a relative margin far above the rounding error and otherwise decided
-with Python integers, and proposes quotients that int64 multiplication accepts.  Both give the
-same terms (tests/test_native.py).
+**Two implementations of the inner loops.**  The ratio tests, the entering walks, the
+rank-one updates and the (face, T) bookkeeping run in C (``tropdeg/_kernels.c`` via
+:mod:`tropdeg.native`) when it is built: one pass each, ratios compared by cross-multiplication
+in 128 bits, divisions by the inverse of the odd part modulo 2^64 checked by multiplying back,
+every result checked to fit, keys in hash sets.  Otherwise numpy runs the same steps, with
+the keys sorted: floating point proposes a ratio-test minimum, certified when the runner-up is
+larger by a relative margin far above the rounding error and otherwise decided with Python
+integers, and proposes quotients that int64 multiplication accepts.  Both give the same terms
+(tests/test_native.py).
 
 **Pruning** (all exact). (1) A breadth-first candidate is tested for relint G *before* its
 state is built (the sign of h·Z' needs only column 0 of M'). (2) The two edges known to lead
