@@ -4,9 +4,10 @@ They are built when tropdeg is installed with a C compiler (``setup.py``; option
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact
 steps in numpy.  :func:`library` returns None then; :func:`status` says which is in use.
 
-:func:`ratio_test`, :func:`enter_walks` and :func:`rank_one` marshal numpy arrays (int64, last
-axis contiguous; strides are passed in elements) and raise :class:`KernelError` with the
-kernel's return code when it refuses.
+:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`key_counts` and
+:class:`KeySet` marshal numpy arrays (int64, last axis contiguous; strides are passed in
+elements), check the shapes and indices the C code relies on, and raise :class:`KernelError`
+with the kernel's return code when it refuses.
 """
 
 from __future__ import annotations
@@ -26,14 +27,19 @@ ABI = 3
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
-_RANK_ONE_TAIL = (_PTR, _PTR, _I64, _I64, _PTR)
+_RANK_ONE_TAIL = (_PTR, _PTR, _I64, _I64, _PTR)  # div, out; o_item, small; bounds
+# The argument types, in the order of the C prototypes.
 _SIGNATURES = {
+    # k, d, rows; slack, s_item; rates, r_item, r_dir; out
     "ratio_test": [_I64, _I64, _I64, _PTR, _I64, _PTR, _I64, _I64, _PTR],
+    # nw, rows, width, m, n; pt, ray, scale, state; s_item, s_dir; rays, ext, tiecoord; full;
+    # delta_out, row
     "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 3, _I64, _PTR, _PTR],
-    # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; div, out, o_item, small,
-    # bounds
-    "rank_one": [*[_I64] * 3, *[_PTR] * 3, *[_I64] * 2, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
+    # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; then the tail
+    "rank_one": [*[_I64] * 3, *[_PTR] * 3, _I64, _I64, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
+    # n, keys, table, cap, fresh, count
     "insert_keys": [_I64, _PTR, _PTR, _I64, _PTR, _PTR],
+    # n, keys, table, counts, cap, mult
     "key_counts": [_I64, _PTR, _PTR, _PTR, _I64, _PTR],
 }
 
