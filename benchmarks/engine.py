@@ -27,6 +27,7 @@ from functools import partial
 
 from tropdeg import native
 from tropdeg.config import Configuration, radial
+from tropdeg.degree import random_translate
 from tropdeg.fan import Fan
 from tropdeg.intersection import IntersectionCount, NotGeneric, count
 from tropdeg.variety import tropical_variety
@@ -55,7 +56,7 @@ def generic_xi(fan: Fan, config: Configuration, seed: int) -> tuple[list[int], I
     """The first generic draw of ξ from ``random.Random(seed)``, with its batched count."""
     rng = random.Random(seed)
     for _ in range(20):
-        xi = [rng.randrange(2**31 - 1) for _ in range(config.N + 1)]
+        xi = random_translate(config, rng)
         try:
             return xi, count(fan, config, xi, engine="batched")
         except NotGeneric:

@@ -10,14 +10,14 @@ import pytest
 
 from tropdeg import lattice
 from tropdeg.config import parse_configuration, radial
+from tropdeg.degree import random_translate
 from tropdeg.intersection import NotGeneric, count
 from tropdeg.models import MATRIX_VARIABLES
 from tropdeg.variety import tropical_variety
 
 
 def _xi(config, seed):
-    rng = random.Random(seed)
-    return [rng.randrange(2**31 - 1) for _ in range(config.N + 1)]
+    return random_translate(config, random.Random(seed))
 
 
 def _solve(matrix, rhs):

@@ -9,15 +9,11 @@ import pytest
 
 from tropdeg import batched, native
 from tropdeg.config import radial
+from tropdeg.degree import random_translate
 from tropdeg.intersection import count
 from tropdeg.variety import tropical_variety
 
 pytestmark = pytest.mark.kernels
-
-
-def _xi(config, seed):
-    rng = random.Random(seed)
-    return [rng.randrange(2**31 - 1) for _ in range(config.N + 1)]
 
 
 @pytest.mark.parametrize(
@@ -27,7 +23,7 @@ def _xi(config, seed):
 )
 def test_kernels_and_numpy_find_the_same_terms(name, config, monkeypatch):
     fan = tropical_variety(name).fan
-    xi = _xi(config, 11)
+    xi = random_translate(config, random.Random(11))
     compiled = count(fan, config, xi)
     monkeypatch.setattr(native, "library", lambda: None)
     plain = count(fan, config, xi)

@@ -286,6 +286,11 @@ def _as_configuration(
     return parse_configuration(config, coordinates)
 
 
+def random_translate(cfg: Configuration, rng: random.Random) -> list[int]:
+    """A translate ξ ∈ [0, XI_RANGE)^{N+1}, one entry per distorted coordinate, drawn from rng."""
+    return [rng.randrange(XI_RANGE) for _ in range(cfg.N + 1)]
+
+
 def _count_with_seed(
     variety: TropicalVariety,
     cfg: Configuration,
@@ -294,7 +299,7 @@ def _count_with_seed(
 ) -> IntersectionCount:
     rng = random.Random(seed)
     for _ in range(MAX_DRAWS):
-        xi = [rng.randrange(XI_RANGE) for _ in range(cfg.N + 1)]
+        xi = random_translate(cfg, rng)
         try:
             return count(variety.fan, cfg, xi, progress)
         except NotGeneric:
