@@ -33,6 +33,9 @@ mult 2^6426 4^72; G (100,746,2158,2800,1380), mult 1^800 2^572 4^8; G' and G'' (
 mult 1^336 2^54.  Table 4 of the paper prints the G and G' rows the other way round.
 
 Usage: python scripts/compute_fans.py [F E G Gp Gpp] [--out DIR] [--fans-dir DIR] [--timeout S]
+       python scripts/compute_fans.py --rewrite [F E G Gp Gpp]  # no gfan: re-encode fans/
+``--rewrite`` reads each cache file and writes it again in the current cache format, with the
+same fan, stabiliser and provenance (for a change of the format, not of the fans).
 Ctrl-C kills gfan and leaves no partial files (every file is written to a temporary file and
 renamed into place only after all of a model's commands have finished).
 """
@@ -221,6 +224,15 @@ def store(model_name: str, gfan_text: str, provenance: dict[str, Any], fans_dir:
     )
 
 
+def rewrite(model_name: str, fans_dir: Path) -> None:
+    """Re-encode ``fans/<model>.json.gz`` in the current cache format (fan and provenance kept)."""
+    from tropdeg.cache import read_fan, write_fan
+
+    path = fans_dir / f"{model_name}.json.gz"
+    record = read_fan(path)
+    write_fan(path, record.fan, record.provenance, stabilizer=record.stabilizer)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Compute trop(X) of the two-view models with gfan.")
     ap.add_argument(
@@ -243,6 +255,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--no-cache", action="store_true", help="do not write <M>.json.gz files")
     ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per gfan command")
+    ap.add_argument(
+        "--rewrite",
+        action="store_true",
+        help="re-encode the existing cache files in the current format (no gfan)",
+    )
     args = ap.parse_args(argv)
     aliases = {"G'": "Gp", "G''": "Gpp"}
     names = [aliases.get(m, m) for m in args.models]
@@ -251,6 +268,10 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"unknown model {m!r}; choose from {' '.join(MODELS)}")
     try:
         for name in names:
+            if args.rewrite:
+                rewrite(name, args.fans_dir)
+                log(f"{name}: rewrote {args.fans_dir}/{name}.json.gz")
+                continue
             text, prov, inputs = compute_one(name, args.timeout)
             # Everything is computed; now write (each file atomically).
             for fname, stdin in zip(prov["stdin_files"], inputs, strict=True):

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import base64
 import gzip
+import json
 
+import numpy as np
 import pytest
 
 from tropdeg import cache
 from tropdeg.errors import CacheError, FanError
-from tropdeg.fan import Convention, Fan
+from tropdeg.fan import Convention, Fan, LevelArrays
 from tropdeg.models import builtin_model
 
 PROVENANCE_KEYS = {
@@ -29,6 +32,7 @@ def line_fan() -> Fan:
 @pytest.mark.parametrize("name", ["F", "E", "G", "Gp", "Gpp"])
 def test_shipped_fans_record_provenance(name):
     record = cache.read_fan(cache.builtin_fan_path(name))
+    assert cache.read_header(cache.builtin_fan_path(name))["version"] == cache.VERSION
     assert set(record.provenance) >= PROVENANCE_KEYS
     assert record.provenance["ideal_hash"] == builtin_model(name).ideal_hash()
     assert record.stabilizer is not None
@@ -43,6 +47,65 @@ def test_round_trip(tmp_path):
     assert record.stabilizer == ((1, -2, 1),)
     assert record.summary["f_vector"] == [3]
     assert [p.name for p in tmp_path.iterdir()] == ["line.json.gz"]  # no temporary left
+
+
+def rewrite(path, edit_header, edit_payload):
+    """Apply edits to a cache file's header and payload, with a valid checksum again."""
+    header, _, payload = gzip.decompress(path.read_bytes()).partition(b"\n")
+    header, data = json.loads(header), json.loads(payload)
+    edit_header(header)
+    edit_payload(data)
+    payload = cache.canonical_json(data)
+    header["sha256"] = cache.checksum(header, payload)
+    path.write_bytes(gzip.compress(cache.canonical_json(header) + b"\n" + payload))
+
+
+def test_face_lattice_arrays_in_the_narrowest_dtype():
+    small = np.array([[-1, 0, 127]])
+    arrays = LevelArrays(small, np.array([[300, -2]]), np.array([[-(2**31) + 1]]), small[None])
+    data = arrays.to_dict()
+    assert [data[k]["dtype"] for k in ("rays", "basis", "facets", "normals")] == [
+        "<i1",
+        "<i2",
+        "<i4",
+        "<i1",
+    ]
+    back = LevelArrays.from_dict(data)
+    for name in ("rays", "basis", "facets", "normals"):
+        assert np.array_equal(getattr(back, name), getattr(arrays, name))
+        assert getattr(back, name).dtype == np.int64
+    with pytest.raises(FanError, match="too large"):
+        LevelArrays(np.array([[2**31]]), small, small, small[None]).to_dict()
+
+
+def test_version_1_files_are_still_read(tmp_path):
+    """Version 1 stored every face-lattice array as int32 under the key "int32"."""
+    path = tmp_path / "line.json.gz"
+    cache.write_fan(path, line_fan(), {"note": "old"})
+
+    def to_version_1(data):
+        for level in data["faces"]:
+            for item in level.values():
+                raw = base64.b64decode(item.pop("base64"))
+                wide = np.frombuffer(raw, dtype=item.pop("dtype")).astype("<i4")
+                item["int32"] = base64.b64encode(wide.tobytes()).decode()
+
+    rewrite(path, lambda h: h.update(version=1), to_version_1)
+    record = cache.read_fan(path)
+    assert record.fan == line_fan()
+    assert [len(level) for level in record.fan.face_lattice().arrays] == [1, 3]
+
+
+def test_unknown_version_or_dtype_is_an_error(tmp_path):
+    path = tmp_path / "line.json.gz"
+    cache.write_fan(path, line_fan(), {})
+    rewrite(path, lambda h: h.update(version=99), lambda d: None)
+    with pytest.raises(CacheError, match=r"version 99.*regenerate"):
+        cache.read_fan(path)
+    cache.write_fan(path, line_fan(), {})
+    rewrite(path, lambda h: None, lambda d: d["faces"][1]["rays"].update(dtype="<f8"))
+    with pytest.raises(CacheError, match="unknown dtype"):
+        cache.read_fan(path)
 
 
 def test_checksum_mismatch_is_an_error(tmp_path):

@@ -1,12 +1,14 @@
 """Cached fan files: gzip-compressed JSON with provenance and a checksum.
 
 A cache file is gzip-compressed text of two lines.  The first is a JSON header:
-``{"format": "tropdeg-fan", "version": 1, "provenance": {...}, "summary": {...},
+``{"format": "tropdeg-fan", "version": 2, "provenance": {...}, "summary": {...},
 "sha256": "..."}``; the second is the JSON payload: :meth:`Fan.to_dict`, the face lattice
 (so that loading needs no polyhedral computation) and the lattice of the torus stabiliser of
 X.  ``sha256`` is the SHA-256 of the canonical JSON of the header without it, followed by a
 newline and the payload's bytes; it is verified on every load, so any damage gives a
 :class:`CacheError`.  The header alone answers ``tropdeg fan`` without decoding the payload.
+Version 2 stores each face-lattice array in the narrowest of int8, int16 and int32 that holds
+it (a third of the bytes of version 1, which stored int32 and is still read).
 
 Provenance records how the fan was made: the gfan version, the exact commands, the input
 ideal and its hash, the symmetry group and the date.  Writes are atomic (temporary file,
@@ -34,7 +36,9 @@ from tropdeg.fan import FaceLattice, Fan
 from tropdeg.lattice import IntMatrix
 
 FORMAT = "tropdeg-fan"
-VERSION = 1
+VERSION = 2
+# Versions this tropdeg reads: 1 stored every face-lattice array as int32.
+READABLE = (1, 2)
 
 
 def canonical_json(obj: Any) -> bytes:
@@ -111,10 +115,10 @@ def read_verified(path: Path) -> tuple[dict[str, Any], bytes]:
         raise _damaged(path, "is corrupted or truncated (unreadable header)") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise CacheError(f"{path} is not a tropdeg fan cache file")
-    if header.get("version") != VERSION:
+    if header.get("version") not in READABLE:
         raise CacheError(
             f"{path} has cache format version {header.get('version')}, this tropdeg reads "
-            f"version {VERSION}; regenerate it with scripts/compute_fans.py"
+            f"versions {', '.join(map(str, READABLE))}; regenerate it with scripts/compute_fans.py"
         )
     if checksum(header, payload) != header.get("sha256"):
         raise _damaged(path, "fails its checksum (corrupted or truncated)")

@@ -544,28 +544,42 @@ class LevelArrays:
         return int(self.rays.shape[0])
 
     def to_dict(self) -> dict[str, Any]:
-        """Each array as its shape and the base64 of its little-endian int32 bytes."""
+        """Each array as its shape, its dtype and the base64 of its little-endian bytes.
+
+        The dtype is the narrowest of int8, int16 and int32 that holds the array, so that the
+        facet normals (small entries, most of a face lattice) take a byte each.
+        """
         out = {}
         for name in _ARRAY_NAMES:
             a = getattr(self, name)
-            if a.size and int(np.abs(a).max()) >= 2**31:
+            bound = int(np.abs(a).max()) if a.size else 0
+            dtype = next((t for t, top in _DTYPES.items() if bound < top), None)
+            if dtype is None:
                 raise FanError(f"face lattice entry too large for the cache format ({name})")
-            data = base64.b64encode(a.astype("<i4").tobytes()).decode("ascii")
-            out[name] = {"shape": list(a.shape), "int32": data}
+            data = base64.b64encode(a.astype(dtype).tobytes()).decode("ascii")
+            out[name] = {"shape": list(a.shape), "dtype": dtype, "base64": data}
         return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LevelArrays:
+        """Inverse of :meth:`to_dict`; also reads version 1 of the cache format (int32 only)."""
         arrays = {}
         for name in _ARRAY_NAMES:
             item = data[name]
-            raw = base64.b64decode(item["int32"], validate=True)
-            flat = np.frombuffer(raw, dtype="<i4").astype(np.int64)
-            arrays[name] = flat.reshape(item["shape"])
+            if "int32" in item:  # cache format version 1
+                dtype, text = "<i4", item["int32"]
+            else:
+                dtype, text = item["dtype"], item["base64"]
+                if dtype not in _DTYPES:
+                    raise ValueError(f"unknown dtype {dtype!r} of {name}")
+            flat = np.frombuffer(base64.b64decode(text, validate=True), dtype=dtype)
+            arrays[name] = flat.astype(np.int64).reshape(item["shape"])
         return cls(**arrays)
 
 
 _ARRAY_NAMES = ("rays", "basis", "facets", "normals")
+# The little-endian dtypes of the cache format, each with the bound |x| < bound it holds.
+_DTYPES = {"<i1": 2**7, "<i2": 2**15, "<i4": 2**31}
 
 
 class FaceLattice:
