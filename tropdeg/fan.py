@@ -82,8 +82,9 @@ class Fan:
         for m in self.multiplicities:
             if not isinstance(m, int) or m <= 0:
                 raise FanError(f"multiplicity {m!r} is not a positive integer")
+        n_rays = len(self.rays)
         for cone in self.maximal_cones:
-            if any(not 0 <= i < len(self.rays) for i in cone):
+            if cone and not (0 <= min(cone) and max(cone) < n_rays):
                 raise FanError(f"cone {cone} refers to a ray index out of range")
         if not self.maximal_cones:
             raise FanError("a fan needs at least one maximal cone")
