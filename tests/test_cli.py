@@ -57,10 +57,12 @@ def test_degree_text_and_json(capsys):
     assert main(["degree", "--model", "F", "--u", "examples/table1_v.json"]) == 0
     out = capsys.readouterr().out
     assert "degree      8" in out and "P^11" in out
+    assert "Prop. 3.1   9 (not attained; Proposition 3.1)" in out
     assert main(["degree", "--model", "F", "--u", "examples/table1_v.json", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["degree"] == 8 and data["dim"] == 8 and data["N"] == 11
     assert data["proposition_3_1_bound"] == 9
+    assert data["bound_rule"] == "Proposition 3.1"
     assert data["translates"] == 1
     assert data["engine"].startswith("batched")
     assert (
@@ -132,6 +134,8 @@ def test_errors_are_one_line_without_traceback(argv, fragment, capsys):
         ('{"sets": {"x13": [[1], [1]]}}', "twice"),
         ('{"sets": {"x13": []}}', "empty"),
         ('{"u": [0, 1]}', "9"),
+        ('{"sets": {"x13": [[0], [1]], "x13": [[0], [2]]}}', "'x13' twice"),
+        ('{"sets": {"x13": [[0], [100000000000000000000000000]]}, "sets": {}}', "twice"),
     ],
 )
 def test_bad_configurations_are_one_line_errors(tmp_path, capsys, content, fragment):
@@ -140,6 +144,38 @@ def test_bad_configurations_are_one_line_errors(tmp_path, capsys, content, fragm
     assert main(["degree", "--model", "F", "--u", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err
+
+
+def test_a_configuration_that_is_not_utf8_is_a_one_line_error(tmp_path, capsys):
+    path = tmp_path / "latin1.json"
+    path.write_bytes('{"sets": {"x13": [[0], [1]]}} // λ'.encode("utf-16"))
+    assert main(["degree", "--model", "F", "--u", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not UTF-8" in err
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--certificate", "{tmp}/no/cert.json"], "does not exist"),
+        (["--certificate", "{tmp}"], "is a folder"),
+        (["--certificate", "{tmp}/c.json", "--method", "chow"], "--method tropical or all"),
+        (["--seeds", "1", "1"], "distinct seeds"),
+    ],
+)
+def test_degree_refuses_bad_outputs_and_seeds_before_computing(tmp_path, capsys, argv, fragment):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    assert main(["degree", "--model", "F", "--u", "examples/table1_v.json", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err
+    assert list(tmp_path.iterdir()) == []  # nothing written, no folder made
+
+
+def test_config_radial_does_not_make_folders(tmp_path, capsys):
+    out = tmp_path / "new" / "t2.json"
+    assert main(["config", "radial", "--left", "1", "--right", "1", "--out", str(out)]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_debug_shows_the_traceback():

@@ -10,7 +10,7 @@ import pytest
 
 import tropdeg
 from tropdeg.config import parse_configuration, radial
-from tropdeg.errors import ConfigError, DimensionError
+from tropdeg.errors import ConfigError, DimensionError, MethodError
 from tropdeg.models import MATRIX_VARIABLES, builtin_model
 
 U = radial(1, 1, shared=True)  # Table 1's u = (0,0,1,0,0,1,1,1,2)
@@ -72,6 +72,36 @@ def test_no_distortion_gives_deg_x(name, expected):
 def test_proposition_3_1_bounds_of_table_1():
     assert [tropdeg.degree(m, U).bound for m in ("F", "E", "G", "Gp")] == [18, 60, 90, 54]
     assert [tropdeg.degree(m, V).bound for m in ("F", "E", "G", "Gp")] == [9, 30, 45, 27]
+
+
+def test_proposition_3_1_iterated_bounds_of_table_2():
+    """Table 2's "Proposition 3.1 iterated" column: 12·deg X along v then w (Example 4.3)."""
+    results = [tropdeg.degree(m, TABLE2) for m in ("F", "E", "G", "Gp")]
+    assert [r.bound for r in results] == [36, 120, 180, 108]
+    assert all("iterated along Proposition 4.2" in r.bound_rule for r in results)
+
+
+def test_the_iterated_bound_is_a_bound_for_every_table_3_entry():
+    for name, _, _ in TABLE_3:
+        result = tropdeg.degree(name, TABLE3)
+        assert result.bound is not None and result.degree < result.bound
+
+
+def test_no_bound_without_a_decomposition():
+    sets = {"x13": [[0, 0], [1, 1]], "x31": [[0, 0], [1, 0]], "x32": [[0, 0], [0, 1]]}
+    config = parse_configuration({"sets": sets}, MATRIX_VARIABLES)
+    result = tropdeg.degree("F", config)
+    assert result.bound is None and "Prop. 4.2" in result.bound_rule
+    assert tropdeg.degree("F").bound_rule == "n/a (no distortion)"
+
+
+def test_a_user_model_bound_uses_the_computed_degree_of_x(user_cache):
+    """deg X of a user model is not stored: the engine counts it (r = 0) for the bound."""
+    conic = tropdeg.models.model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
+    config = parse_configuration({"u": [0, 1, 1]}, conic.variables)
+    result = tropdeg.degree(conic, config)
+    assert (result.bound, result.bound_rule) == (2 * (1 + 1), "Proposition 3.1")
+    assert result.degree <= result.bound
 
 
 def test_fibre_degree_of_a_conic(user_cache):
@@ -177,3 +207,5 @@ def test_one_translate_by_default_and_further_seeds_are_checks():
     assert [c.total for c in checked.counts] == [76, 76, 76]
     assert len({c.xi for c in checked.counts}) == 3
     assert checked.counts[0] == single.counts[0]
+    with pytest.raises(MethodError, match="distinct seeds"):
+        tropdeg.degree("F", V, seeds=(1, 1))

@@ -86,7 +86,7 @@ def test_user_file_accepts_rationals_and_double_star(tmp_path):
 @pytest.mark.parametrize(
     ("data", "fragment"),
     [
-        ("{not json", "malformed JSON"),
+        ("{not json", "not valid JSON"),
         ({"name": "m", "variables": ["x"]}, "missing key(s) equations"),
         ({"variables": ["x"], "equations": []}, "missing key(s) name"),
         ({"name": "m", "variables": ["x", "y"], "equations": ["x*z"]}, "unknown variable(s) z"),

@@ -350,6 +350,8 @@ class Engine:
     def __init__(self, fan: Fan, config: Configuration, xi: Sequence[int]) -> None:
         if max(xi) >= XI_BOUND or min(xi) < 0:
             raise Unsupported("ξ out of range for the int64 engine")
+        if any(abs(x) >= XI_BOUND for a in config.exponents for x in a):
+            raise Unsupported("exponents out of range for the int64 engine")
         self.rows = config.N + 1
         self.r = config.r
         self.n = fan.ambient_dim

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from tropdeg import __version__
-from tropdeg.cache import atomic_write_bytes
 from tropdeg.config import load_configuration, radial
 from tropdeg.degree import METHODS, DegreeResult, degree
 from tropdeg.errors import ConfigError, MethodError, TropdegError
+from tropdeg.jsonio import check_output, read_json, write_output
 from tropdeg.variety import describe, resolve_model, tropical_variety
 
 CAMERA_MODELS_HELP = (
@@ -281,21 +281,28 @@ def _progress(done: int, total: int) -> None:
 
 
 def cmd_degree(args: argparse.Namespace) -> int:
+    if args.certificate is not None:
+        if args.method not in ("tropical", "all"):
+            raise MethodError(
+                f"--certificate lists the stable-intersection terms, which --method {args.method}"
+                " does not compute; use --method tropical or all"
+            )
+        check_output(args.certificate, "certificate")
     variety = tropical_variety(args.model, progress=_say)
     config = load_configuration(args.u, variety.model.variables) if args.u is not None else None
     result = degree(
         variety.model, config, method=args.method, seeds=tuple(args.seeds), progress=_progress
     )
     if args.certificate is not None:
-        text = json.dumps(result.certificate(), indent=1) + "\n"
-        atomic_write_bytes(args.certificate, text.encode())
+        write_output(
+            args.certificate, json.dumps(result.certificate(), indent=1) + "\n", "certificate"
+        )
     data = result.to_json()
     data["config"] = str(args.u) if args.u is not None else None
-    bound = "n/a (not a one-parameter configuration of initial segments)"
+    bound = result.bound_rule
     if result.bound is not None:
-        bound = (
-            f"{result.bound} ({'attained' if result.bound == result.degree else 'not attained'})"
-        )
+        attained = "attained" if result.bound == result.degree else "not attained"
+        bound = f"{result.bound} ({attained}; {result.bound_rule})"
     lines = [
         f"model       {result.model}",
         f"config      {args.u if args.u is not None else 'none (no distortion)'}",
@@ -362,10 +369,12 @@ def cmd_fan(args: argparse.Namespace) -> int:
 
 
 def cmd_config_radial(args: argparse.Namespace) -> int:
+    if args.out is not None:
+        check_output(args.out, "configuration file")
     cfg = radial(args.left, args.right, shared=args.shared)
     text = json.dumps(cfg.to_json(), indent=1) + "\n"
     if args.out is not None:
-        atomic_write_bytes(args.out, text.encode())
+        write_output(args.out, text, "configuration file")
         print(f"wrote {args.out}: r = {cfg.r}, N = {cfg.N} ({cfg.N + 1} coordinates)")
     else:
         sys.stdout.write(text)
@@ -437,13 +446,7 @@ def cmd_landscape(args: argparse.Namespace) -> int:
     from tropdeg.chambers import landscape, parse_family
 
     model = resolve_model(args.model)
-    try:
-        family_data = json.loads(args.family.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"cannot read family file {args.family}: {exc.strerror}") from None
-    except ValueError as exc:
-        raise ConfigError(f"{args.family}: malformed JSON ({exc})") from None
-    family = parse_family(family_data, model.variables)
+    family = parse_family(read_json(args.family, "family file", ConfigError), model.variables)
     grid = (_interval(args.p, "p"), _interval(args.q, "q"))
     result = landscape(model, family, grid, method=args.method, workers=args.workers)
     _emit(args, result.to_json(), [result.table()])
@@ -469,6 +472,8 @@ def cmd_ideal(args: argparse.Namespace) -> int:
         from tropdeg import ideals
 
         config = load_configuration(args.u, model.variables)
+        if args.out is not None:
+            check_output(args.out, "model file")
         if config.is_one_parameter_initial_segments():
             ideal = ideals.ideal_of_distortion(model, config)
             how = "Theorem 3.10"
@@ -494,7 +499,7 @@ def cmd_ideal(args: argparse.Namespace) -> int:
                 "description": f"{title}; labels: {', '.join(ideal.labels)}",
                 "provenance": ideal.provenance,
             }
-            atomic_write_bytes(args.out, (json.dumps(document, indent=1) + "\n").encode())
+            write_output(args.out, json.dumps(document, indent=1) + "\n", "model file")
     lines = [title]
     for d, gens in groups:
         lines.append(f"degree {d}: {len(gens)} generator{'s' if len(gens) != 1 else ''}")

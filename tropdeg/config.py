@@ -564,20 +564,10 @@ def _parse_sets(
 
 def load_configuration(path: str | Path, coordinates: Sequence[str]) -> Configuration:
     """Read a configuration file (JSON, format in the module doc) and parse it."""
+    from tropdeg.jsonio import read_json
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ConfigError(
-            f"cannot read configuration file {str(p)!r}: {err.strerror or err}; check the path"
-        ) from None
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise ConfigError(
-            f"configuration file {str(p)!r} is not valid JSON ({err.msg} at line {err.lineno}, "
-            f"column {err.colno}); fix the syntax"
-        ) from None
+    obj = read_json(p, "configuration file", ConfigError)
     try:
         return parse_configuration(obj, coordinates)
     except ConfigError as err:
@@ -633,7 +623,7 @@ def radial(left: int, right: int, shared: bool = False) -> Configuration:
     if shared and left != right:
         raise ConfigError(
             f"shared radial distortion needs left == right, got left={left}, right={right}; "
-            "use shared=False for different cameras"
+            "give each camera its own parameters (drop --shared; shared=False in Python)"
         )
 
     if shared:

@@ -8,7 +8,8 @@ computed for one translate ξ, which a finished run certifies generic (the lexic
 perturbation argument of :mod:`tropdeg.intersection`); further seeds give independent checks,
 which must agree.  δ is the degree of
 X × (C*)^r → X_[u] (:mod:`tropdeg.torus`).  The result also reports the Proposition 3.1 bound
-deg(X)·(u_c + … + u_n) when u is a one-parameter configuration of initial segments.
+deg(X)·(u_c + … + u_n) when u is a one-parameter configuration of initial segments, iterated
+along the decomposition of Proposition 4.2 when u is a succession of them.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class DegreeResult:
     degree: int
     delta: int
     raw: int  # Σ m_σ |det A_σ[T]| = δ · degree
-    bound: int | None  # Proposition 3.1, for one-parameter initial segments
+    bound: int | None  # Proposition 3.1, iterated along Proposition 4.2 for several parameters
     method: str
     seconds: float
     counts: tuple[IntersectionCount, ...] = field(repr=False)
@@ -52,6 +53,8 @@ class DegreeResult:
     parts: tuple[DegreeResult, ...] = field(default=(), repr=False)
     # For method "chow" with one parameter: the vertex of Ch(X) that u selects (Theorem 3.2).
     chow_point: tuple[int, ...] | None = None
+    # Which rule gave ``bound``, or why there is none.
+    bound_rule: str = ""
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -63,6 +66,7 @@ class DegreeResult:
             "delta": self.delta,
             "raw_count": self.raw,
             "proposition_3_1_bound": self.bound,
+            "bound_rule": self.bound_rule,
             "bound_attained": None if self.bound is None else self.bound == self.degree,
             "method": self.method,
             **(
@@ -143,6 +147,11 @@ def degree(
     """
     if method not in METHODS:
         raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    if len(set(seeds)) != len(seeds):
+        raise MethodError(
+            f"the seeds {list(seeds)} repeat one: equal seeds draw the same ξ, so they check"
+            " nothing; give distinct seeds"
+        )
     start = time.perf_counter()
     variety = tropical_variety(model)
     cfg = _as_configuration(config, variety)
@@ -169,6 +178,7 @@ def degree(
             time.perf_counter() - start,
             first.counts,
             tuple(parts),
+            bound_rule=first.bound_rule,
         )
     if method == "section":
         return _section(variety, cfg, delta, seeds, start)
@@ -212,6 +222,7 @@ def _result(
     chow_point: tuple[int, ...] | None = None,
 ) -> DegreeResult:
     """The DegreeResult of one method (dimension, ambient space and bound from X and u)."""
+    bound, bound_rule = proposition_3_1_bound(variety, cfg)
     return DegreeResult(
         model=variety.model.name,
         dim=variety.fan.dim - 1 + cfg.r,
@@ -219,7 +230,8 @@ def _result(
         degree=degree,
         delta=delta,
         raw=degree * delta,
-        bound=proposition_3_1_bound(variety, cfg),
+        bound=bound,
+        bound_rule=bound_rule,
         method=method,
         seconds=time.perf_counter() - start,
         counts=counts,
@@ -307,16 +319,45 @@ def _count_with_seed(
     raise MethodError(f"no generic translate found in {MAX_DRAWS} draws (seed {seed})")
 
 
-def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> int | None:
-    """deg(X)·(u_c + … + u_n), u sorted increasingly, c = codim X (Proposition 3.1).
+def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> tuple[int | None, str]:
+    """The upper bound of Proposition 3.1, iterated along Proposition 4.2: (bound, rule).
 
-    Defined for one-parameter configurations of initial segments with max u ≥ 1, when deg X
-    is known.
+    For one parameter with initial segments u_i = {0, .., u_i}, u sorted increasingly and
+    c = codim X ⊂ P^n: deg X_[u] ≤ deg(X)·(u_c + … + u_n), eq. (14).  When u is a succession
+    of such distortions, X_[u] = (…(X_[v])_[w]…) (eq. (23)), the bound is applied step by step
+    to the variety of the step before, of dimension dim X + k at step k (Table 2's
+    "Proposition 3.1 iterated", e.g. 12·deg X for two-parameter radial distortion).  A step
+    whose vector is 0 leaves the variety as it is (factor 1).  The bound depends on the order
+    of the parameters; the smallest over the orders that decompose u is reported.  ``rule``
+    says which applied, or why none does.  deg X is the model's, or for a user model the
+    engine's count with r = 0.
     """
-    if not cfg.is_one_parameter_initial_segments() or variety.model.degree is None:
-        return None
-    u = sorted(cfg.initial_segment_vector())
-    if u[-1] < 1:
-        return None
-    codim = len(u) - 1 - (variety.fan.dim - 1)
-    return variety.model.degree * sum(u[codim:])
+    from tropdeg.ideals import decompositions
+
+    if cfg.r == 0:
+        return None, "n/a (no distortion)"
+    found = decompositions(cfg)
+    if not found:
+        return None, "n/a (u is not a succession of one-parameter initial segments, Prop. 4.2)"
+    deg_x, dim = degree_of_x(variety), variety.fan.dim - 1
+
+    def iterated(steps: tuple[tuple[int, ...], ...]) -> int:
+        bound = deg_x
+        for k, vec in enumerate(steps):
+            bound *= max(1, sum(sorted(vec)[-(dim + k + 1) :]))  # the top dim + k + 1 entries
+        return bound
+
+    best = min(found, key=lambda dec: iterated(dec.steps))
+    if cfg.r == 1:
+        return iterated(best.steps), "Proposition 3.1"
+    order = ", ".join(cfg.parameters[j] for j in best.parameter_order)
+    return iterated(best.steps), f"Proposition 3.1 iterated along Proposition 4.2 ({order})"
+
+
+def degree_of_x(variety: TropicalVariety) -> int:
+    """deg X: the model's stored degree, or (a user model) the stable intersection with r = 0."""
+    if variety.model.degree is not None:
+        return variety.model.degree
+    cfg = _as_configuration(None, variety)
+    raw = _count_with_seed(variety, cfg, 1, None).total
+    return raw // fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)

@@ -38,5 +38,9 @@ class DimensionError(TropdegError):
     """The distortion variety has smaller dimension than dim X + r."""
 
 
+class OutputError(TropdegError):
+    """An output file named by the user cannot be written (missing folder, a folder, ...)."""
+
+
 class MethodError(TropdegError):
     """A method does not apply to the given input, or two methods disagree."""

@@ -84,7 +84,7 @@ class Fan:
                 raise FanError(f"multiplicity {m!r} is not a positive integer")
         n_rays = len(self.rays)
         for cone in self.maximal_cones:
-            if cone and not (0 <= min(cone) and max(cone) < n_rays):
+            if cone and not (min(cone) >= 0 and max(cone) < n_rays):
                 raise FanError(f"cone {cone} refers to a ray index out of range")
         if not self.maximal_cones:
             raise FanError("a fan needs at least one maximal cone")

@@ -675,6 +675,18 @@ def decompose(config: Configuration, any_order: bool = True) -> Decomposition:
     raise first
 
 
+def decompositions(config: Configuration) -> list[Decomposition]:
+    """The decompositions of Proposition 4.2 for every order of the parameters that has one."""
+    found = []
+    for order in permutations(range(config.r)):
+        try:
+            labels, steps = _fibre_steps(config, order)
+        except MethodError:
+            continue
+        found.append(Decomposition(order, labels, steps))
+    return found
+
+
 def _step_config(model: Model, vec: Sequence[int], parameter: str) -> Configuration:
     return parse_configuration({"u": list(vec), "parameters": [parameter]}, model.variables)
 

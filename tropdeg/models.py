@@ -231,13 +231,9 @@ def load_model(spec: str | Path) -> Model:
             f"unknown model {str(spec)!r}: not a built-in ({', '.join(BUILTIN_NAMES)}) "
             "and not a file"
         )
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ModelError(f"{path}: malformed JSON (line {exc.lineno}: {exc.msg})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{path}: cannot read model file ({exc.__class__.__name__})") from None
-    return _model_from_dict(data, str(path))
+    from tropdeg.jsonio import read_json
+
+    return _model_from_dict(read_json(path, "model file", ModelError), str(path))
 
 
 def _model_from_dict(data: Any, where: str) -> Model:

@@ -1,0 +1,90 @@
+"""Reading and writing the JSON files users hand to tropdeg, with one-line errors.
+
+Every file a user names (a configuration, a model, a family of configurations) is read by
+:func:`read_json`: UTF-8, strict JSON (a key given twice in one object is an error, not "the
+last one wins"), and any failure becomes the caller's :class:`~tropdeg.errors.TropdegError`
+subclass with a message that names the file and the fix.  Output files named by the user are
+written by :func:`write_output`, atomically, into a folder that must exist.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from tropdeg.cache import atomic_write_bytes
+from tropdeg.errors import OutputError, TropdegError
+
+
+class DuplicateKey(ValueError):
+    """A JSON object names the same key twice."""
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise DuplicateKey(key)
+        out[key] = value
+    return out
+
+
+def loads(text: str) -> Any:
+    """json.loads, refusing an object with a repeated key (DuplicateKey)."""
+    return json.loads(text, object_pairs_hook=_no_duplicates)
+
+
+def read_json(path: str | Path, what: str, error: type[TropdegError]) -> Any:
+    """The JSON value in the file ``path`` (a ``what``, e.g. "configuration file").
+
+    Raises ``error`` with one line for a missing or unreadable file, text that is not UTF-8,
+    malformed JSON and a repeated key.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise error(
+            f"cannot read {what} {str(p)!r}: {err.strerror or err}; check the path"
+        ) from None
+    except UnicodeDecodeError as err:
+        raise error(
+            f"{what} {str(p)!r} is not UTF-8 text (byte {err.start}); save it as UTF-8 JSON"
+        ) from None
+    try:
+        return loads(text)
+    except DuplicateKey as err:
+        raise error(
+            f"{what} {str(p)!r} gives the key {str(err)!r} twice in one object; keep one"
+        ) from None
+    except json.JSONDecodeError as err:
+        raise error(
+            f"{what} {str(p)!r} is not valid JSON ({err.msg} at line {err.lineno}, "
+            f"column {err.colno}); fix the syntax"
+        ) from None
+
+
+def check_output(path: str | Path, what: str) -> Path:
+    """``path`` as an output file: its folder exists and it is not a folder (OutputError).
+
+    Called before a computation, so that a typo costs nothing; a typo in the folder is an
+    error, not a new folder.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise OutputError(f"{what} {str(p)!r} is a folder; give a file name")
+    if not p.parent.is_dir():
+        raise OutputError(
+            f"cannot write {what} {str(p)!r}: the folder {str(p.parent)!r} does not exist"
+        )
+    return p
+
+
+def write_output(path: str | Path, text: str, what: str) -> None:
+    """Write ``text`` to the user's output file ``path`` atomically (never half a file)."""
+    p = check_output(path, what)
+    try:
+        atomic_write_bytes(p, text.encode())
+    except OSError as err:
+        raise OutputError(f"cannot write {what} {str(p)!r}: {err.strerror or err}") from None
