@@ -13,6 +13,7 @@ from tropdeg.cli import build_parser, main
 COMMANDS = [
     ["landscape"],
     ["degree"],
+    ["check"],
     ["fan"],
     ["chow"],
     ["config"],

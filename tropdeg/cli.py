@@ -35,6 +35,14 @@ EPILOG_DEGREE = """examples:
   tropdeg degree --model my_model.json --u config.json --certificate cert.json
 """
 
+EPILOG_CHECK = """examples:
+  tropdeg degree --model E --u examples/table2.json --certificate cert.json
+  tropdeg check cert.json
+
+The check cannot see whether a term is missing (the engine's completeness) and takes the
+multiplicities (gfan's) and delta from the certificate.
+"""
+
 EPILOG_FAN = """examples:
   tropdeg fan --model E
   tropdeg fan --model Gp --json
@@ -120,6 +128,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(run=cmd_degree)
+
+    p = _command(
+        sub,
+        "check",
+        help="verify a certificate of tropdeg degree term by term, without the engine",
+        epilog=EPILOG_CHECK,
+        description=(
+            "Recompute every term (cone, T, m, |det|) of a certificate from its own data, in "
+            "exact arithmetic: the lattice basis, |det A[T]|, the tie set T and the relative "
+            "interior (support hyperplanes by Normaliz); then the sum and the division by δ. "
+            "Exit status 0 if everything verifies, 1 if a term does not."
+        ),
+    )
+    p.add_argument("certificate", type=Path, help="a file written by degree --certificate")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(run=cmd_check)
 
     p = _command(
         sub,
@@ -318,6 +342,23 @@ def cmd_degree(args: argparse.Namespace) -> int:
         lines.append(f"Chow point  {list(result.chow_point)} (the vertex of Ch(X) that u selects)")
     for part in result.parts:
         lines.append(f"  {part.method:<9} degree {part.degree} in {part.seconds:.3f} s")
+    _emit(args, data, lines)
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from tropdeg.certificate import check
+    from tropdeg.errors import CertificateError
+
+    verified = check(read_json(args.certificate, "certificate", CertificateError))
+    data = {"certificate": str(args.certificate), "verified": True, **vars(verified)}
+    lines = [
+        f"certificate {args.certificate}",
+        f"verified    {verified.terms} terms over {verified.counts} translate(s), "
+        f"{verified.cones} cones: lattice bases, |det A[T]|, tie sets, relative interiors",
+        f"degree      {verified.degree} = raw count {verified.raw} / delta {verified.delta}",
+        "not checked the completeness of the terms, the multiplicities (gfan) and delta",
+    ]
     _emit(args, data, lines)
     return 0
 

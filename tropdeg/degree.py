@@ -55,6 +55,9 @@ class DegreeResult:
     chow_point: tuple[int, ...] | None = None
     # Which rule gave ``bound``, or why there is none.
     bound_rule: str = ""
+    # What the result is about (for its certificate).
+    variety: TropicalVariety | None = field(default=None, repr=False, compare=False)
+    config: Configuration | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -93,33 +96,10 @@ class DegreeResult:
         }
 
     def certificate(self) -> dict[str, Any]:
-        """The contributing (cone, T, m_σ, |det|) terms and ξ of each independent count."""
-        return {
-            **self.to_json(),
-            "convention": "min",
-            "genericity": (
-                "every decision of the run was a strict sign of a linear form in xi, so the "
-                "count is the one for the generic perturbation xi + (e, e^2, ...) "
-                "(tropdeg.intersection)"
-            ),
-            "counts": [
-                {
-                    "xi": list(c.xi),
-                    "engine": c.engine,
-                    "total": c.total,
-                    "terms": [
-                        {
-                            "cone": t.cone,
-                            "T": list(t.rows),
-                            "multiplicity": t.multiplicity,
-                            "det": t.det,
-                        }
-                        for t in c.terms
-                    ],
-                }
-                for c in self.counts
-            ],
-        }
+        """The terms of each count and the data to recheck them (:mod:`tropdeg.certificate`)."""
+        from tropdeg.certificate import document
+
+        return document(self)
 
 
 def degree(
@@ -179,6 +159,8 @@ def degree(
             first.counts,
             tuple(parts),
             bound_rule=first.bound_rule,
+            variety=variety,
+            config=cfg,
         )
     if method == "section":
         return _section(variety, cfg, delta, seeds, start)
@@ -236,6 +218,8 @@ def _result(
         seconds=time.perf_counter() - start,
         counts=counts,
         chow_point=chow_point,
+        variety=variety,
+        config=cfg,
     )
 
 

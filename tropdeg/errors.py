@@ -42,5 +42,11 @@ class OutputError(TropdegError):
     """An output file named by the user cannot be written (missing folder, a folder, ...)."""
 
 
+class CertificateError(TropdegError):
+    """A certificate is malformed, or one of its terms does not verify (exit status 1)."""
+
+    exit_code = 1
+
+
 class MethodError(TropdegError):
     """A method does not apply to the given input, or two methods disagree."""
