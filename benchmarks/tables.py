@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Time every degree of Tables 1-3 with the tropical engine, against Macaulay2 in the same run.
 
-Run from a cold process (``python benchmarks/tables.py``): the first entry pays for importing
-tropdeg, and the first entry of each model for loading its fan from ``fans/``.  For each entry
+Run from a cold process (``python benchmarks/tables.py``): the start-up (Python, importing
+tropdeg) is printed on its own line and counted in the total, and the first entry of each
+model pays for loading its fan from ``fans/``.  For each entry
 it prints the tropical time (the full ``tropdeg.degree`` call as users make it: one translate
 ξ, certified generic by the run) and, where Macaulay2 is installed, the time of the fastest
 finite-field baseline we know for one random
@@ -55,16 +56,16 @@ def main() -> int:
     use_m2 = not args.no_m2 and shutil.which("M2") is not None
     if use_m2:
         from tropdeg.section import section_count
+    startup = time.perf_counter() - START
     print(f"engine inner loops: {native.status()}")
+    print(f"start-up (Python, import tropdeg): {startup:.3f} s")
     print(f"{'entry':<9}{'degree':>7}{'tropical s':>12}{'M2 s':>9}{'M2/trop':>9}")
-    total = 0.0
+    total = startup
     ratios = []
     for table, model in entries:
         t0 = time.perf_counter()
         result = tropdeg.degree(model, CONFIGS[table])
         seconds = time.perf_counter() - t0
-        if not total:  # the first entry also pays for the cold start
-            seconds = time.perf_counter() - START
         total += seconds
         m2_cell = ratio_cell = ""
         if use_m2:
@@ -79,7 +80,7 @@ def main() -> int:
             f"{table + ':' + model:<9}{result.degree:>7}{seconds:12.3f}{m2_cell}{ratio_cell}",
             flush=True,
         )
-    print(f"all {len(entries)} entries: {total:.2f} s tropical (including the cold start)")
+    print(f"all {len(entries)} entries: {total:.2f} s tropical (including the start-up)")
     if ratios:
         print(f"Macaulay2 / tropical: min {min(ratios):.1f}x, max {max(ratios):.1f}x")
     return 0
