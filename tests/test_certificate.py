@@ -25,7 +25,13 @@ def e_table_2():
 
 @pytest.mark.parametrize(
     "name, config, expected",
-    [("F", radial(1, 1, shared=True), 16), ("Gp", radial(0, 1), 23), ("Gpp", radial(0, 1), 19)],
+    [
+        ("F", radial(1, 1, shared=True), 16),
+        ("Gp", radial(0, 1), 23),
+        ("Gpp", radial(0, 1), 19),
+        ("P8", radial(1, 1), 10),  # the Cayley variety: one cone, no rays
+        ("F", None, 3),  # no distortion
+    ],
 )
 def test_certificates_verify(name, config, expected):
     verified = check(json.loads(json.dumps(tropdeg.degree(name, config).certificate())))
