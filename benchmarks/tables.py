@@ -45,6 +45,7 @@ ENTRIES = (
 
 
 def main() -> int:
+    startup = time.perf_counter() - START
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-m2", action="store_true", help="skip the Macaulay2 baseline")
     parser.add_argument("--only", nargs="+", metavar="TABLE:MODEL", help="e.g. T3:E")
@@ -56,7 +57,6 @@ def main() -> int:
     use_m2 = not args.no_m2 and shutil.which("M2") is not None
     if use_m2:
         from tropdeg.section import section_count
-    startup = time.perf_counter() - START
     print(f"engine inner loops: {native.status()}")
     print(f"start-up (Python, import tropdeg): {startup:.3f} s")
     print(f"{'entry':<9}{'degree':>7}{'tropical s':>12}{'M2 s':>9}{'M2/trop':>9}")
