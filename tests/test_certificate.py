@@ -85,6 +85,8 @@ def _first_cone(d):
             "relative interior",
         ),
         (lambda d: d.update(delta=2), "δ·degree"),
+        (lambda d: _first_cone(d)["lattice_basis"].pop(), "does not span|dimension"),
+        (lambda d: _first_cone(d)["rays"].pop(), "does not span"),
     ],
 )
 def test_tampering_is_caught(e_table_2, edit, fragment):

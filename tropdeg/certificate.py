@@ -146,6 +146,8 @@ def _check(data: Any, flint: Any) -> Verified:
                 )
                 _check_lattice_basis(cone, lineality, flint, where)
             basis = [[int(x) for x in v] for v in cone["lattice_basis"]]
+            if len(basis) + len(rows[0][1]) != int(data["dim"]) + 1:
+                raise CertificateError(f"{where}: the cone is not of the dimension of trop(X)")
             det, w = _vertex(basis, rows, xi, [int(j) for j in term["T"]], flint, where)
             if det != int(term["det"]):
                 raise CertificateError(
@@ -194,7 +196,8 @@ def _check_lattice_basis(
     gens = lineality + [[int(x) for x in v] for v in cone["rays"]]
     n = len(basis[0]) if basis else 0
     rank = flint.fmpz_mat(basis).rank() if basis else 0
-    if rank != len(basis) or flint.fmpz_mat(basis + gens).rank() != rank:
+    gens_rank = flint.fmpz_mat(gens).rank() if gens else 0
+    if rank != len(basis) or gens_rank != rank or flint.fmpz_mat(basis + gens).rank() != rank:
         raise CertificateError(f"{where}: the lattice basis does not span its cone")
     snf = flint.fmpz_mat(basis).snf() if basis else None
     if snf is not None and any(snf[i, i] != 1 for i in range(min(rank, n))):
