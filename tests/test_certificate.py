@@ -9,7 +9,7 @@ import re
 import pytest
 
 import tropdeg
-from tropdeg.certificate import check
+from tropdeg.certificate import cached_fan, check
 from tropdeg.cli import main
 from tropdeg.config import radial
 from tropdeg.errors import CertificateError
@@ -87,12 +87,37 @@ def _first_cone(d):
         (lambda d: d.update(delta=2), "δ·degree"),
         (lambda d: _first_cone(d)["lattice_basis"].pop(), "does not span|dimension"),
         (lambda d: _first_cone(d)["rays"].pop(), "does not span"),
+        (lambda d: d["counts"][0]["terms"].append(_first_term(d)), "the same term twice"),
+        (lambda d: d.update(counts=[]), "no counts"),
+        (lambda d: d["configuration"]["sets"].pop("x33"), "do not match the configuration"),
+        (lambda d: d.update(raw_count=True), "must be an integer"),
+        (lambda d: _first_cone(d)["rays"].append([1, 2]), "vectors of length 9"),
+        (lambda d: d["counts"][1].update(total=d["counts"][1]["total"] + 2), "sum to"),
     ],
 )
 def test_tampering_is_caught(e_table_2, edit, fragment):
     with pytest.raises(CertificateError) as exc:
         check(_tampered(e_table_2, edit))
     assert re.search(fragment, str(exc.value)), str(exc.value)
+
+
+def test_cones_are_compared_with_the_cached_fan(e_table_2):
+    """A cone copied under another index verifies alone, but not against trop(E)."""
+    fan, path = cached_fan(e_table_2)
+    assert path.endswith("E.json.gz")
+    assert check(e_table_2, fan, path).fan == path
+    forged = copy.deepcopy(e_table_2)
+    term = _first_term(forged)
+    other = next(k for k in range(len(fan.maximal_cones)) if str(k) not in forged["cones"])
+    forged["cones"][str(other)] = forged["cones"][str(term["cone"])]
+    forged["counts"][0]["terms"].append({**term, "cone": other})
+    for key in ("raw_count", "degree"):
+        forged[key] += term["multiplicity"] * term["det"]
+    forged["counts"][0]["total"] = forged["raw_count"]
+    forged["counts"].pop()  # one translate
+    assert check(forged).degree == 78  # its own data are consistent
+    with pytest.raises(CertificateError, match="differ from maximal cone"):
+        check(forged, fan, path)
 
 
 def test_not_a_certificate():
@@ -115,6 +140,7 @@ def test_check_command(tmp_path, capsys):
     assert main(["check", str(cert)]) == 0
     out = capsys.readouterr().out
     assert "degree      16 = raw count 16 / delta 1" in out
+    assert "equal to those of trop(X) in" in out
     assert main(["check", str(cert), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["degree"] == 16
     data = json.loads(cert.read_text())

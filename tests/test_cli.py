@@ -135,6 +135,7 @@ def test_errors_are_one_line_without_traceback(argv, fragment, capsys):
         ('{"sets": {"x13": [[1], [1]]}}', "twice"),
         ('{"sets": {"x13": []}}', "empty"),
         ('{"u": [0, 1]}', "9"),
+        ('{"u": [0, 0, 0, 0, 0, 0, 0, 0, 1000000000000000000000]}', "at most 100000"),
         ('{"sets": {"x13": [[0], [1]], "x13": [[0], [2]]}}', "'x13' twice"),
         ('{"sets": {"x13": [[0], [100000000000000000000000000]]}, "sets": {}}', "twice"),
     ],
@@ -195,6 +196,12 @@ def test_ideal_of_a_distortion_and_its_model_file(tmp_path, user_cache, capsys):
     # the written ideal is a model: its own degree is Table 2's 24, by yet another route
     assert main(["degree", "--model", str(out), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["degree"] == 24
+
+
+def test_ideal_out_needs_a_configuration(tmp_path, capsys):
+    assert main(["ideal", "--model", "F", "--out", str(tmp_path / "x.json")]) == 2
+    assert "give --u" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_mingens_needs_a_configuration(capsys):

@@ -10,7 +10,7 @@ import pytest
 
 import tropdeg
 from tropdeg.config import parse_configuration, radial
-from tropdeg.errors import ConfigError, DimensionError, MethodError
+from tropdeg.errors import ConfigError, DimensionError, MethodError, ModelError
 from tropdeg.models import MATRIX_VARIABLES, builtin_model
 
 U = radial(1, 1, shared=True)  # Table 1's u = (0,0,1,0,0,1,1,1,2)
@@ -102,6 +102,14 @@ def test_a_user_model_bound_uses_the_computed_degree_of_x(user_cache):
     result = tropdeg.degree(conic, config)
     assert (result.bound, result.bound_rule) == (2 * (1 + 1), "Proposition 3.1")
     assert result.degree <= result.bound
+
+
+def test_a_wrong_declared_degree_of_a_user_model_is_refused(user_cache):
+    conic = tropdeg.models.model_from_equations(
+        "conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"], degree=1
+    )
+    with pytest.raises(ModelError, match="declares degree 1, but trop"):
+        tropdeg.degree(conic, parse_configuration({"u": [0, 1, 1]}, conic.variables))
 
 
 def test_fibre_degree_of_a_conic(user_cache):

@@ -32,6 +32,18 @@ def test_unreadable_files_are_one_line_errors(tmp_path, content, fragment):
         jsonio.read_json(tmp_path, "configuration file", ConfigError)
 
 
+def test_deep_nesting_and_long_names_are_one_line_errors(tmp_path):
+    path = tmp_path / "deep.json"
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ConfigError, match="nested too deeply"):
+        jsonio.read_json(path, "configuration file", ConfigError)
+    with pytest.raises(OutputError, match="too long"):
+        jsonio.check_output(tmp_path / ("a" * 300 + ".json"), "certificate")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(OutputError, match="is not a folder"):
+        jsonio.check_output(tmp_path / "file" / "x.json", "certificate")
+
+
 def test_outputs_need_an_existing_folder_and_a_file_name(tmp_path):
     with pytest.raises(OutputError, match="does not exist"):
         jsonio.write_output(tmp_path / "no" / "such" / "x.json", "{}", "certificate")

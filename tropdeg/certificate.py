@@ -15,13 +15,16 @@ exact arithmetic: B_σ is a lattice basis of span(σ) ∩ Z^n (full rank and sat
 Smith normal form in python-flint); |det A_σ[T]| is the stated determinant; the solution z of
 A_σ[T]·z = ξ_T has A_σ·z − ξ > 0 off T, so T is exactly where the minimum 0 is attained; and
 w = B_σᵀ·z_w lies in the relative interior of σ, every support hyperplane of σ (computed by
-Normaliz) being strictly positive on it.  The terms then sum to the stated raw count, and the
-raw count divided by δ to the degree.
+Normaliz) being strictly positive on it.  The rows of A are rebuilt from the configuration,
+no term may occur twice, and every translate's terms must sum to the same raw count, which
+divided by δ is the degree.  Where a cached fan has the model's ideal hash (the shipped fans,
+or the user cache), each cone is compared with the maximal cone of trop(X) of its index: its
+rays, its multiplicity and the lineality space (:func:`cached_fan`).
 
 What the check cannot see: that no term is missing (that is the engine's completeness, the
 argument of :mod:`tropdeg.intersection` and the agreement with Macaulay2 and the Chow
-route in the tests), the multiplicities m_σ (gfan's, from the cached fan) and δ
-(:mod:`tropdeg.torus`).
+route in the tests), and δ (:mod:`tropdeg.torus`); without a cached fan, also that the cones
+and multiplicities are those of trop(X).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from tropdeg.errors import CertificateError, ToolError
 
 if TYPE_CHECKING:
     from tropdeg.degree import DegreeResult
+    from tropdeg.fan import Fan
 
 FORMAT = "tropdeg-certificate"
 
@@ -103,74 +107,148 @@ def document(result: DegreeResult) -> dict[str, Any]:
 class Verified:
     """A certificate that checked: its degree and what was verified."""
 
+    model: str
+    configuration: dict[str, Any]
     degree: int
     raw: int
     delta: int
     counts: int  # translates
     terms: int  # terms verified, over all translates
     cones: int  # distinct cones whose support hyperplanes were computed
+    fan: str  # the cached fan the cones were compared with, or "" if there is none
 
 
-def check(data: Any) -> Verified:
-    """Verify every term of a certificate from its own data (module docstring)."""
+def check(data: Any, fan: Fan | None = None, fan_source: str = "") -> Verified:
+    """Verify every term of a certificate from its own data (module docstring).
+
+    With ``fan`` (trop(X) in the min convention, e.g. from :func:`cached_fan`, read from
+    ``fan_source``), every cone of the certificate is also compared with the maximal cone of
+    that index: its rays, its multiplicity and the lineality space.
+    """
     import flint
 
     try:
-        return _check(data, flint)
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        return _check(data, fan, fan_source, flint)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         raise CertificateError(f"malformed certificate ({exc.__class__.__name__}: {exc})") from None
 
 
-def _check(data: Any, flint: Any) -> Verified:
+def cached_fan(data: Any) -> tuple[Fan, str] | None:
+    """trop(X) for the certificate's model, if a cached fan has the ideal's hash: (fan, path)."""
+    from tropdeg import cache
+    from tropdeg.fan import Convention
+    from tropdeg.models import BUILTIN_NAMES, builtin_model
+
+    try:
+        name, ideal_hash = str(data["fan"]["model"]), str(data["fan"]["ideal_hash"])
+    except (KeyError, TypeError):
+        return None
+    if name in BUILTIN_NAMES and name != "P8" and builtin_model(name).ideal_hash() == ideal_hash:
+        path = cache.builtin_fan_path(name)
+    else:
+        path = cache.user_fan_path(ideal_hash)
+    if not path.exists():
+        return None
+    return cache.read_fan(path).fan.in_convention(Convention.MIN), str(path)
+
+
+def _int(x: Any, what: str) -> int:
+    if isinstance(x, bool) or not isinstance(x, int):
+        raise CertificateError(f"malformed certificate: {what} must be an integer, not {x!r}")
+    return x
+
+
+def _vectors(vs: Any, n: int, what: str) -> list[list[int]]:
+    if not isinstance(vs, list) or any(not isinstance(v, list) or len(v) != n for v in vs):
+        raise CertificateError(f"malformed certificate: {what} must be vectors of length {n}")
+    return [[_int(x, what) for x in v] for v in vs]
+
+
+def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
+    from tropdeg.config import parse_configuration
+
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CertificateError('not a tropdeg certificate (no "format": "tropdeg-certificate")')
-    coords = list(data["fan"]["coordinates"])
-    column = {name: i for i, name in enumerate(coords)}
-    rows = [(column[row["coordinate"]], [int(x) for x in row["exponent"]]) for row in data["rows"]]
-    lineality = [[int(x) for x in v] for v in data["fan"]["lineality"]]
-    hyperplanes: dict[str, list[list[int]]] = {}
+    coords = tuple(str(c) for c in data["fan"]["coordinates"])
+    n = len(coords)
+    cfg = parse_configuration(data["configuration"], coords)
+    rows = list(zip(cfg.coordinate_index, (list(a) for a in cfg.exponents), strict=True))
+    stated = [(coords.index(row["coordinate"]), row["exponent"]) for row in data["rows"]]
+    if stated != rows:
+        raise CertificateError("the rows of A do not match the configuration")
+    lineality = _vectors(data["fan"]["lineality"], n, "the lineality space")
+    if fan is not None and sorted(map(tuple, lineality)) != sorted(fan.lineality):
+        raise CertificateError("the lineality space differs from the cached trop(X)")
+    raw, delta, degree = (_int(data[k], k) for k in ("raw_count", "delta", "degree"))
+    if not data["counts"]:
+        raise CertificateError("the certificate has no counts")
+    hyperplanes: dict[int, list[list[int]]] = {}
     checked = 0
     for c, count in enumerate(data["counts"]):
-        xi = [int(x) for x in count["xi"]]
+        xi = [_int(x, "ξ") for x in count["xi"]]
         if len(xi) != len(rows):
             raise CertificateError(f"count {c}: ξ has {len(xi)} entries for {len(rows)} rows")
-        total = 0
+        total, seen = 0, set()
         for t, term in enumerate(count["terms"]):
-            where = f"count {c}, term {t} (cone {term['cone']}, T = {term['T']})"
-            cone = data["cones"][str(term["cone"])]
-            if int(term["multiplicity"]) != int(cone["multiplicity"]):
+            k, ties = _int(term["cone"], "a cone"), [_int(j, "a row") for j in term["T"]]
+            where = f"count {c}, term {t} (cone {k}, T = {ties})"
+            if (k, tuple(sorted(ties))) in seen:
+                raise CertificateError(f"{where}: the same term twice")
+            seen.add((k, tuple(sorted(ties))))
+            cone = data["cones"][str(k)]
+            multiplicity = _int(cone["multiplicity"], "a multiplicity")
+            if _int(term["multiplicity"], "a multiplicity") != multiplicity:
                 raise CertificateError(f"{where}: multiplicity differs from its cone's")
-            if str(term["cone"]) not in hyperplanes:
-                hyperplanes[str(term["cone"])] = _support_hyperplanes(
-                    [[int(x) for x in v] for v in cone["rays"]], lineality
-                )
-                _check_lattice_basis(cone, lineality, flint, where)
-            basis = [[int(x) for x in v] for v in cone["lattice_basis"]]
-            if len(basis) + len(rows[0][1]) != int(data["dim"]) + 1:
+            rays = _vectors(cone["rays"], n, "rays")
+            basis = _vectors(cone["lattice_basis"], n, "a lattice basis")
+            if k not in hyperplanes:
+                if fan is not None:
+                    _compare_with_fan(fan, k, rays, multiplicity, where)
+                _check_lattice_basis(basis, lineality + rays, flint, where)
+                hyperplanes[k] = _support_hyperplanes(rays, lineality)
+            if len(basis) + cfg.r != _int(data["dim"], "dim") + 1:
                 raise CertificateError(f"{where}: the cone is not of the dimension of trop(X)")
-            det, w = _vertex(basis, rows, xi, [int(j) for j in term["T"]], flint, where)
-            if det != int(term["det"]):
+            det, w = _vertex(basis, rows, xi, ties, flint, where)
+            if det != _int(term["det"], "a determinant"):
                 raise CertificateError(
                     f"{where}: |det A[T]| is {det}, the certificate says {term['det']}"
                 )
-            for h in hyperplanes[str(term["cone"])]:
-                if sum(hi * wi for hi, wi in zip(h, w, strict=True)) <= 0:
-                    raise CertificateError(
-                        f"{where}: the point is not in the relative interior of its cone"
-                    )
-            total += int(term["multiplicity"]) * det
+            if any(sum(hi * wi for hi, wi in zip(h, w, strict=True)) <= 0 for h in hyperplanes[k]):
+                raise CertificateError(
+                    f"{where}: the point is not in the relative interior of its cone"
+                )
+            total += multiplicity * det
             checked += 1
-        if total != int(count["total"]) or total != int(data["raw_count"]):
+        if total != _int(count["total"], "a total") or total != raw:
             raise CertificateError(
                 f"count {c}: the terms sum to {total}, the certificate says {count['total']} "
-                f"(raw count {data['raw_count']})"
+                f"(raw count {raw})"
             )
-    delta, degree = int(data["delta"]), int(data["degree"])
-    if delta <= 0 or int(data["raw_count"]) != delta * degree:
-        raise CertificateError(f"raw count {data['raw_count']} is not δ·degree = {delta}·{degree}")
+    if delta <= 0 or raw != delta * degree:
+        raise CertificateError(f"raw count {raw} is not δ·degree = {delta}·{degree}")
     return Verified(
-        degree, int(data["raw_count"]), delta, len(data["counts"]), checked, len(hyperplanes)
+        str(data["fan"]["model"]),
+        cfg.to_json(),
+        degree,
+        raw,
+        delta,
+        len(data["counts"]),
+        checked,
+        len(hyperplanes),
+        fan_source if fan is not None else "",
     )
+
+
+def _compare_with_fan(
+    fan: Fan, k: int, rays: list[list[int]], multiplicity: int, where: str
+) -> None:
+    """Cone k of the certificate is the maximal cone k of trop(X), with its multiplicity."""
+    if not 0 <= k < len(fan.maximal_cones):
+        raise CertificateError(f"{where}: trop(X) has no maximal cone {k}")
+    if sorted(fan.rays[i] for i in fan.maximal_cones[k]) != sorted(map(tuple, rays)):
+        raise CertificateError(f"{where}: the rays differ from maximal cone {k} of trop(X)")
+    if fan.multiplicities[k] != multiplicity:
+        raise CertificateError(f"{where}: the multiplicity differs from trop(X)'s")
 
 
 def _support_hyperplanes(rays: list[list[int]], lineality: list[list[int]]) -> list[list[int]]:
@@ -184,16 +262,15 @@ def _support_hyperplanes(rays: list[list[int]], lineality: list[list[int]]) -> l
             "checking a certificate needs PyNormaliz; install it with "
             "pip install 'tropdeg[normaliz]'"
         ) from None
+    # the vectors were checked to be integer vectors of one length (_vectors)
     cone = Cone(cone=rays, subspace=lineality) if lineality else Cone(cone=rays)
     return [[int(x) for x in h] for h in cone.SupportHyperplanes()]
 
 
 def _check_lattice_basis(
-    cone: dict[str, Any], lineality: list[list[int]], flint: Any, where: str
+    basis: list[list[int]], gens: list[list[int]], flint: Any, where: str
 ) -> None:
     """B is a basis of span(σ) ∩ Z^n: of the rank of σ's generators, spanning them, saturated."""
-    basis = [[int(x) for x in v] for v in cone["lattice_basis"]]
-    gens = lineality + [[int(x) for x in v] for v in cone["rays"]]
     n = len(basis[0]) if basis else 0
     rank = flint.fmpz_mat(basis).rank() if basis else 0
     gens_rank = flint.fmpz_mat(gens).rank() if gens else 0

@@ -39,8 +39,9 @@ EPILOG_CHECK = """examples:
   tropdeg degree --model E --u examples/table2.json --certificate cert.json
   tropdeg check cert.json
 
-The check cannot see whether a term is missing (the engine's completeness) and takes the
-multiplicities (gfan's) and delta from the certificate.
+The check cannot see whether a term is missing (the engine's completeness) and takes delta
+from the certificate.  Where a cached fan has the model's ideal hash, the cones and their
+multiplicities are compared with it; otherwise they are taken from the certificate.
 """
 
 EPILOG_FAN = """examples:
@@ -347,17 +348,28 @@ def cmd_degree(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from tropdeg.certificate import check
+    from tropdeg.certificate import cached_fan, check
     from tropdeg.errors import CertificateError
 
-    verified = check(read_json(args.certificate, "certificate", CertificateError))
+    document = read_json(args.certificate, "certificate", CertificateError)
+    found = cached_fan(document)
+    verified = check(document, *found) if found else check(document)
     data = {"certificate": str(args.certificate), "verified": True, **vars(verified)}
+    params = verified.configuration.get("parameters", [])
     lines = [
         f"certificate {args.certificate}",
+        f"model       {verified.model}, configuration in {len(params)} parameter(s) "
+        f"{', '.join(params)}",
         f"verified    {verified.terms} terms over {verified.counts} translate(s), "
         f"{verified.cones} cones: lattice bases, |det A[T]|, tie sets, relative interiors",
+        "cones       "
+        + (
+            f"equal to those of trop(X) in {verified.fan}, with their multiplicities"
+            if verified.fan
+            else "not compared with trop(X): no cached fan has this ideal's hash"
+        ),
         f"degree      {verified.degree} = raw count {verified.raw} / delta {verified.delta}",
-        "not checked the completeness of the terms, the multiplicities (gfan) and delta",
+        "not checked the completeness of the terms and delta",
     ]
     _emit(args, data, lines)
     return 0
@@ -499,6 +511,8 @@ def cmd_ideal(args: argparse.Namespace) -> int:
     if args.u is None:
         if args.mingens:
             raise MethodError("--mingens needs --u (the generators of I(X) are printed as given)")
+        if args.out is not None:
+            raise MethodError("--out writes the ideal of X_[u] as a model file; give --u")
         by_degree: dict[int, list[str]] = defaultdict(list)
         for eq, poly in zip(model.equations, model.sympy_polys(), strict=True):
             by_degree[poly.total_degree()].append(eq)

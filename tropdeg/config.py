@@ -502,6 +502,10 @@ def parse_configuration(obj: object, coordinates: Sequence[str]) -> Configuratio
     return _parse_sets(obj["sets"], params, coords)
 
 
+# The most coordinates X_[u] may have (N + 1): each is a row of every matrix A_σ.
+MAX_COORDINATES = 100_000
+
+
 def _parse_u(u: object, params: tuple[str, ...] | None, coords: tuple[str, ...]) -> Configuration:
     """The shorthand u = (u_0, ..., u_n): u_i = {0, 1, ..., u_i} in one parameter (eq. (10))."""
     if params is None:
@@ -524,6 +528,12 @@ def _parse_u(u: object, params: tuple[str, ...] | None, coords: tuple[str, ...])
                 f"'u' entry {_fmt_vector(value)} for {name} is not a nonnegative integer; "
                 "u_i is the top degree of {0,...,u_i}"
             )
+    size = sum(u) + len(u)
+    if size > MAX_COORDINATES:
+        raise ConfigError(
+            f"'u' gives X_[u] {size} coordinates; tropdeg handles at most {MAX_COORDINATES} "
+            "(the sets {0,...,u_i} are listed one exponent each)"
+        )
     return Configuration(coords, params, tuple(tuple((e,) for e in range(k + 1)) for k in u))
 
 

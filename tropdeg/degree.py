@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tropdeg.config import Configuration, parse_configuration
-from tropdeg.errors import MethodError
+from tropdeg.errors import MethodError, ModelError
 from tropdeg.intersection import IntersectionCount, NotGeneric, count
-from tropdeg.models import Model
+from tropdeg.models import Model, is_builtin
 from tropdeg.torus import fibre_degree
 from tropdeg.variety import TropicalVariety, tropical_variety
 
@@ -33,6 +33,8 @@ METHODS = ("tropical", "chow", "section", "all")
 # of probability about 1/XI_RANGE per comparison, is detected and ξ is drawn again.
 XI_RANGE = 2**31 - 1
 MAX_DRAWS = 20
+# The bound of Proposition 3.1 is minimised over all r! orders of the parameters up to this r.
+MAX_ORDERS_R = 5
 
 
 @dataclass(frozen=True)
@@ -310,17 +312,17 @@ def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> tuple
     c = codim X ⊂ P^n: deg X_[u] ≤ deg(X)·(u_c + … + u_n), eq. (14).  When u is a succession
     of such distortions, X_[u] = (…(X_[v])_[w]…) (eq. (23)), the bound is applied step by step
     to the variety of the step before, of dimension dim X + k at step k (Table 2's
-    "Proposition 3.1 iterated", e.g. 12·deg X for two-parameter radial distortion).  A step
-    whose vector is 0 leaves the variety as it is (factor 1).  The bound depends on the order
-    of the parameters; the smallest over the orders that decompose u is reported.  ``rule``
-    says which applied, or why none does.  deg X is the model's, or for a user model the
-    engine's count with r = 0.
+    "Proposition 3.1 iterated", e.g. 12·deg X for two-parameter radial distortion).  (Every
+    step raises the dimension by one, as degree() refuses a drop.)  The bound depends on the
+    order of the parameters; the smallest over the orders that decompose u is reported (over
+    the first order that does when r > MAX_ORDERS_R, as r! grows fast).  ``rule`` says which
+    applied, or why none does.  deg X is :func:`degree_of_x`.
     """
     from tropdeg.ideals import decompositions
 
     if cfg.r == 0:
         return None, "n/a (no distortion)"
-    found = decompositions(cfg)
+    found = decompositions(cfg, every_order=cfg.r <= MAX_ORDERS_R)
     if not found:
         return None, "n/a (u is not a succession of one-parameter initial segments, Prop. 4.2)"
     deg_x, dim = degree_of_x(variety), variety.fan.dim - 1
@@ -328,7 +330,7 @@ def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> tuple
     def iterated(steps: tuple[tuple[int, ...], ...]) -> int:
         bound = deg_x
         for k, vec in enumerate(steps):
-            bound *= max(1, sum(sorted(vec)[-(dim + k + 1) :]))  # the top dim + k + 1 entries
+            bound *= sum(sorted(vec)[-(dim + k + 1) :])  # the top dim + k + 1 entries
         return bound
 
     best = min(found, key=lambda dec: iterated(dec.steps))
@@ -339,9 +341,25 @@ def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> tuple
 
 
 def degree_of_x(variety: TropicalVariety) -> int:
-    """deg X: the model's stored degree, or (a user model) the stable intersection with r = 0."""
-    if variety.model.degree is not None:
+    """deg X: a built-in model's (pinned by the tests), else the stable intersection with r = 0.
+
+    A degree that a user model file declares is checked against that count.
+    """
+    if is_builtin(variety.model) and variety.model.degree is not None:
         return variety.model.degree
-    cfg = _as_configuration(None, variety)
-    raw = _count_with_seed(variety, cfg, 1, None).total
-    return raw // fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
+    key = "degree of X"
+    if key not in variety.fan._cache:
+        cfg = _as_configuration(None, variety)
+        raw = _count_with_seed(variety, cfg, 1, None).total
+        delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
+        if raw % delta:
+            raise MethodError(f"internal: raw count {raw} of X is not divisible by δ = {delta}")
+        variety.fan._cache[key] = raw // delta
+    counted: int = variety.fan._cache[key]
+    declared = variety.model.degree
+    if declared is not None and declared != counted:
+        raise ModelError(
+            f"the model file of {variety.model.name} declares degree {declared}, but trop(X) "
+            f'gives {counted}; correct or remove its "degree"'
+        )
+    return counted

@@ -660,30 +660,31 @@ def decompose(config: Configuration, any_order: bool = True) -> Decomposition:
     """
     if config.r == 0:
         raise MethodError("the configuration has no parameters: there is nothing to distort")
-    orders = [tuple(range(config.r))]
-    if any_order:
-        orders += [p for p in permutations(range(config.r)) if p != orders[0]]
-    first: MethodError | None = None
-    for order in orders:
-        try:
-            labels, steps = _fibre_steps(config, order)
-        except MethodError as err:
-            first = first or err
-            continue
-        return Decomposition(order, labels, steps)
-    assert first is not None
-    raise first
+    found = decompositions(config, every_order=any_order, first_only=True)
+    if found:
+        return found[0]
+    _fibre_steps(config, tuple(range(config.r)))  # raises the MethodError of the given order
+    raise MethodError("internal: the given order decomposes u after all")
 
 
-def decompositions(config: Configuration) -> list[Decomposition]:
-    """The decompositions of Proposition 4.2 for every order of the parameters that has one."""
+def decompositions(
+    config: Configuration, every_order: bool = True, first_only: bool = False
+) -> list[Decomposition]:
+    """The decompositions of Proposition 4.2: the given order of the parameters first, then
+    (``every_order``) every other order that has one; with ``first_only`` only the first."""
+    identity = tuple(range(config.r))
+    orders = [identity]
+    if every_order:
+        orders += [p for p in permutations(identity) if p != identity]
     found = []
-    for order in permutations(range(config.r)):
+    for order in orders:
         try:
             labels, steps = _fibre_steps(config, order)
         except MethodError:
             continue
         found.append(Decomposition(order, labels, steps))
+        if first_only:
+            break
     return found
 
 

@@ -44,14 +44,13 @@ def read_json(path: str | Path, what: str, error: type[TropdegError]) -> Any:
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise error(
-            f"cannot read {what} {str(p)!r}: {err.strerror or err}; check the path"
-        ) from None
     except UnicodeDecodeError as err:
         raise error(
             f"{what} {str(p)!r} is not UTF-8 text (byte {err.start}); save it as UTF-8 JSON"
         ) from None
+    except (OSError, ValueError) as err:  # ValueError: a NUL byte in the path
+        reason = getattr(err, "strerror", None) or err
+        raise error(f"cannot read {what} {str(p)!r}: {reason}; check the path") from None
     try:
         return loads(text)
     except DuplicateKey as err:
@@ -63,6 +62,8 @@ def read_json(path: str | Path, what: str, error: type[TropdegError]) -> Any:
             f"{what} {str(p)!r} is not valid JSON ({err.msg} at line {err.lineno}, "
             f"column {err.colno}); fix the syntax"
         ) from None
+    except RecursionError:
+        raise error(f"{what} {str(p)!r} is nested too deeply to be read") from None
 
 
 def check_output(path: str | Path, what: str) -> Path:
@@ -72,12 +73,14 @@ def check_output(path: str | Path, what: str) -> Path:
     error, not a new folder.
     """
     p = Path(path)
-    if p.is_dir():
-        raise OutputError(f"{what} {str(p)!r} is a folder; give a file name")
-    if not p.parent.is_dir():
-        raise OutputError(
-            f"cannot write {what} {str(p)!r}: the folder {str(p.parent)!r} does not exist"
-        )
+    try:
+        if p.is_dir():
+            raise OutputError(f"{what} {str(p)!r} is a folder; give a file name")
+        if not p.parent.is_dir():
+            problem = "is not a folder" if p.parent.exists() else "does not exist"
+            raise OutputError(f"cannot write {what} {str(p)!r}: {str(p.parent)!r} {problem}")
+    except OSError as err:  # e.g. a name too long for the file system
+        raise OutputError(f"cannot write {what} {str(p)!r}: {err.strerror or err}") from None
     return p
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "MATRIX_VARIABLES",
     "Model",
     "builtin_model",
+    "is_builtin",
     "load_model",
     "model_from_equations",
 ]
@@ -310,6 +311,11 @@ _BUILDERS: dict[str, Callable[[], Model]] = {
 
 
 @cache
+def is_builtin(model: Model) -> bool:
+    """Whether ``model`` is one of the built-in models (not a user file of the same name)."""
+    return model.name in BUILTIN_NAMES and model == builtin_model(model.name)
+
+
 def builtin_model(name: str) -> Model:
     """The built-in model called ``name`` (``F, E, G, Gp, Gpp, P8``; also ``G'``, ``G''``)."""
     key = _ALIASES.get(name, name)

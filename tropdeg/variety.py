@@ -24,7 +24,7 @@ from tropdeg import cache as fan_cache
 from tropdeg.errors import CacheError, ModelError
 from tropdeg.fan import Convention, Fan
 from tropdeg.lattice import IntMatrix
-from tropdeg.models import BUILTIN_NAMES, Model, builtin_model, load_model
+from tropdeg.models import Model, builtin_model, is_builtin, load_model
 from tropdeg.torus import stabilizer_of_model
 
 Progress = Callable[[str], None]
@@ -54,7 +54,7 @@ def tropical_variety(spec: str | Path | Model, progress: Progress | None = None)
     model = resolve_model(spec)
     if model.name == "P8" and not model.equations:
         return _whole_space(model)
-    if model.name in BUILTIN_NAMES and model == builtin_model(model.name):
+    if is_builtin(model):
         return _load_builtin(model.name)
     path = fan_cache.user_fan_path(model.ideal_hash())
     if not path.exists():
@@ -78,7 +78,7 @@ def describe(spec: str | Path | Model, progress: Progress | None = None) -> FanD
     if model.name == "P8" and not model.equations:
         v = _whole_space(model)
         return FanDescription(model, v.summary, v.provenance, v.source)
-    if model.name in BUILTIN_NAMES and model == builtin_model(model.name):
+    if is_builtin(model):
         path = fan_cache.builtin_fan_path(model.name)
         if not path.exists():
             raise _missing_builtin(path)
