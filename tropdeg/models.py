@@ -310,12 +310,12 @@ _BUILDERS: dict[str, Callable[[], Model]] = {
 }
 
 
-@cache
 def is_builtin(model: Model) -> bool:
     """Whether ``model`` is one of the built-in models (not a user file of the same name)."""
     return model.name in BUILTIN_NAMES and model == builtin_model(model.name)
 
 
+@cache
 def builtin_model(name: str) -> Model:
     """The built-in model called ``name`` (``F, E, G, Gp, Gpp, P8``; also ``G'``, ``G''``)."""
     key = _ALIASES.get(name, name)
