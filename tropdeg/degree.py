@@ -17,7 +17,7 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from tropdeg.config import Configuration, parse_configuration
@@ -138,6 +138,8 @@ def degree(
     variety = tropical_variety(model)
     cfg = _as_configuration(config, variety)
     delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
+    bound, bound_rule = proposition_3_1_bound(variety, cfg)  # once, for whichever method
+    result: DegreeResult
     if method == "all":
         parts = [_tropical(variety, cfg, delta, seeds, progress, start)]
         if chow_applies(cfg):
@@ -148,27 +150,28 @@ def degree(
             shown = ", ".join(f"{m} {d}" for m, d in degrees.items())
             raise MethodError(f"the methods disagree ({shown}); please report this input")
         first = parts[0]
-        return DegreeResult(
+        result = DegreeResult(
             first.model,
             first.dim,
             first.ambient,
             first.degree,
             delta,
             first.raw,
-            first.bound,
+            None,
             "all",
             time.perf_counter() - start,
             first.counts,
             tuple(parts),
-            bound_rule=first.bound_rule,
             variety=variety,
             config=cfg,
         )
-    if method == "section":
-        return _section(variety, cfg, delta, seeds, start)
-    if method == "chow":
-        return _chow(variety, cfg, delta, start)
-    return _tropical(variety, cfg, delta, seeds, progress, start)
+    elif method == "section":
+        result = _section(variety, cfg, delta, seeds, start)
+    elif method == "chow":
+        result = _chow(variety, cfg, delta, start)
+    else:
+        result = _tropical(variety, cfg, delta, seeds, progress, start)
+    return replace(result, bound=bound, bound_rule=bound_rule)
 
 
 def _tropical(
@@ -205,8 +208,10 @@ def _result(
     counts: tuple[IntersectionCount, ...] = (),
     chow_point: tuple[int, ...] | None = None,
 ) -> DegreeResult:
-    """The DegreeResult of one method (dimension, ambient space and bound from X and u)."""
-    bound, bound_rule = proposition_3_1_bound(variety, cfg)
+    """The DegreeResult of one method (dimension and ambient space from X and u).
+
+    Its bound is left to :func:`degree`, which computes it once for all methods.
+    """
     return DegreeResult(
         model=variety.model.name,
         dim=variety.fan.dim - 1 + cfg.r,
@@ -214,8 +219,7 @@ def _result(
         degree=degree,
         delta=delta,
         raw=degree * delta,
-        bound=bound,
-        bound_rule=bound_rule,
+        bound=None,
         method=method,
         seconds=time.perf_counter() - start,
         counts=counts,
