@@ -182,7 +182,8 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
     raw, delta, degree = (_int(data[k], k) for k in ("raw_count", "delta", "degree"))
     if not data["counts"]:
         raise CertificateError("the certificate has no counts")
-    hyperplanes: dict[int, list[list[int]]] = {}
+    # per cone, read and checked once: (multiplicity, lattice basis, support hyperplanes)
+    cones: dict[int, tuple[int, list[list[int]], list[list[int]]]] = {}
     checked = 0
     for c, count in enumerate(data["counts"]):
         xi = [_int(x, "ξ") for x in count["xi"]]
@@ -195,25 +196,26 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
             if (k, tuple(sorted(ties))) in seen:
                 raise CertificateError(f"{where}: the same term twice")
             seen.add((k, tuple(sorted(ties))))
-            cone = data["cones"][str(k)]
-            multiplicity = _int(cone["multiplicity"], "a multiplicity")
-            if _int(term["multiplicity"], "a multiplicity") != multiplicity:
-                raise CertificateError(f"{where}: multiplicity differs from its cone's")
-            rays = _vectors(cone["rays"], n, "rays")
-            basis = _vectors(cone["lattice_basis"], n, "a lattice basis")
-            if k not in hyperplanes:
+            if k not in cones:
+                cone = data["cones"][str(k)]
+                multiplicity = _int(cone["multiplicity"], "a multiplicity")
+                rays = _vectors(cone["rays"], n, "rays")
+                basis = _vectors(cone["lattice_basis"], n, "a lattice basis")
                 if fan is not None:
                     _compare_with_fan(fan, k, rays, multiplicity, where)
                 _check_lattice_basis(basis, lineality + rays, flint, where)
-                hyperplanes[k] = _support_hyperplanes(rays, lineality)
-            if len(basis) + cfg.r != _int(data["dim"], "dim") + 1:
-                raise CertificateError(f"{where}: the cone is not of the dimension of trop(X)")
+                if len(basis) + cfg.r != _int(data["dim"], "dim") + 1:
+                    raise CertificateError(f"{where}: the cone is not of the dimension of trop(X)")
+                cones[k] = (multiplicity, basis, _support_hyperplanes(rays, lineality))
+            multiplicity, basis, hyperplanes = cones[k]
+            if _int(term["multiplicity"], "a multiplicity") != multiplicity:
+                raise CertificateError(f"{where}: multiplicity differs from its cone's")
             det, w = _vertex(basis, rows, xi, ties, flint, where)
             if det != _int(term["det"], "a determinant"):
                 raise CertificateError(
                     f"{where}: |det A[T]| is {det}, the certificate says {term['det']}"
                 )
-            if any(sum(hi * wi for hi, wi in zip(h, w, strict=True)) <= 0 for h in hyperplanes[k]):
+            if any(sum(hi * wi for hi, wi in zip(h, w, strict=True)) <= 0 for h in hyperplanes):
                 raise CertificateError(
                     f"{where}: the point is not in the relative interior of its cone"
                 )
@@ -234,7 +236,7 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
         delta,
         len(data["counts"]),
         checked,
-        len(hyperplanes),
+        len(cones),
         fan_source if fan is not None else "",
     )
 
