@@ -80,7 +80,7 @@ def check_output(path: str | Path, what: str) -> Path:
             problem = "is not a folder" if p.parent.exists() else "does not exist"
             raise OutputError(f"cannot write {what} {str(p)!r}: {str(p.parent)!r} {problem}")
     except OSError as err:  # e.g. a name too long for the file system
-        raise OutputError(f"cannot write {what} {str(p)!r}: {err.strerror or err}") from None
+        raise _unwritable(p, what, err) from None
     return p
 
 
@@ -90,4 +90,8 @@ def write_output(path: str | Path, text: str, what: str) -> None:
     try:
         atomic_write_bytes(p, text.encode())
     except OSError as err:
-        raise OutputError(f"cannot write {what} {str(p)!r}: {err.strerror or err}") from None
+        raise _unwritable(p, what, err) from None
+
+
+def _unwritable(p: Path, what: str, err: OSError) -> OutputError:
+    return OutputError(f"cannot write {what} {str(p)!r}: {err.strerror or err}")
