@@ -1,17 +1,20 @@
 """Build the optional C kernels of the batched engine (everything else is in pyproject.toml).
 
-``tropdeg/_kernels.c`` is plain C loaded with ctypes (:mod:`tropdeg.native`).  Without a C
+``tropdeg/engine/_kernels.c`` is plain C loaded with ctypes (:mod:`tropdeg.engine.native`).  Without a C
 compiler the build of this one file is skipped (``optional=True``) and tropdeg runs the same
 algorithm in numpy, exactly, only slower.
 """
 
-from setuptools import Extension, setup
+from setuptools import Extension, find_packages, setup
 
 setup(
+    # Every package under tropdeg/ is found; the shipped fans live in the top-level fans/.
+    packages=[*find_packages(include=["tropdeg", "tropdeg.*"]), "tropdeg.fans"],
+    package_dir={"tropdeg.fans": "fans"},
     ext_modules=[
         Extension(
-            "tropdeg._kernels",
-            sources=["tropdeg/_kernels.c"],
+            "tropdeg.engine._kernels",
+            sources=["tropdeg/engine/_kernels.c"],
             extra_compile_args=["-O3", "-std=c11"],
             optional=True,
         )

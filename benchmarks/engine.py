@@ -6,10 +6,10 @@ Usage::
         [--only T3:E,T3:G]
 
 The fans are loaded first (``tropical_variety(name).fan``, min convention), so the timings are
-those of :func:`tropdeg.intersection.count` alone.  ξ is drawn as in :mod:`tropdeg.degree`:
+those of :func:`tropdeg.engine.count.count` alone.  ξ is drawn as in :mod:`tropdeg.degree`:
 ``random.Random(seed)`` yields ``config.N + 1`` values in [0, 2^31 − 1), and a draw that is not
 generic (NotGeneric) is replaced by the next draw from the same generator.  Each entry prints
-the best of ``--repeat`` batched timings with the C kernels (:mod:`tropdeg.native`) and with
+the best of ``--repeat`` batched timings with the C kernels (:mod:`tropdeg.engine.native`) and with
 numpy doing the same steps (``TROPDEG_KERNELS=numpy``), the raw count, and — for the entries
 where it is run (``--rational small``: all but Table 3's E and G, whose rational counts take
 about a minute) — the rational engine's time.  Ratios are against the C kernels, in the same run.
@@ -25,12 +25,13 @@ import time
 from collections.abc import Callable
 from functools import partial
 
-from tropdeg import native
-from tropdeg.config import Configuration, radial
 from tropdeg.degree import random_translate
-from tropdeg.fan import Fan
-from tropdeg.intersection import IntersectionCount, NotGeneric, count
-from tropdeg.variety import tropical_variety
+from tropdeg.engine import native
+from tropdeg.engine.count import count
+from tropdeg.engine.problem import IntersectionCount, NotGeneric
+from tropdeg.models.config import Configuration, radial
+from tropdeg.tropical.fan import Fan
+from tropdeg.tropical.variety import tropical_variety
 
 #: (table, configuration label, builder) in the paper's order.
 CONFIGS: dict[str, tuple[str, Callable[[], Configuration]]] = {

@@ -5,11 +5,11 @@ Usage::
     PYTHONPATH=. python benchmarks/section_baseline.py [--seeds 0] [--timeout 900]
         [--primes 65521 65519] [--only T3:E,T3:G] [--jsonl out.jsonl]
 
-For each entry (model, configuration) it runs :func:`tropdeg.section.section_count` once per
+For each entry (model, configuration) it runs :func:`tropdeg.algebra.section.section_count` once per
 seed (run j at ``primes[j % len(primes)]``), one run at a time, and prints one row: the raw
 count δ·deg X_[u] per seed, the paper's printed degree, and the wall-clock and Gröbner-basis
 seconds.  The raw count is *not* divided by δ here (δ = 1 for every radial configuration,
-since 0 ∈ u_i for all i, but that is for ``tropdeg.torus.fibre_degree`` to say).  ``--jsonl``
+since 0 ∈ u_i for all i, but that is for ``tropdeg.models.torus.fibre_degree`` to say).  ``--jsonl``
 appends one JSON object per run, so a partial sweep keeps its results; the rows can later be
 joined with the tropical engine's timings on the key ``(table, model)``.
 """
@@ -22,10 +22,10 @@ import sys
 import time
 from collections.abc import Callable
 
-from tropdeg.config import Configuration, radial
+from tropdeg.algebra.section import DEFAULT_PRIME, section_count
 from tropdeg.errors import TropdegError
-from tropdeg.models import builtin_model
-from tropdeg.section import DEFAULT_PRIME, section_count
+from tropdeg.models.config import Configuration, radial
+from tropdeg.models.model import builtin_model
 
 #: (table, configuration label, builder) in the paper's order.
 CONFIGS: dict[str, tuple[str, Callable[[], Configuration]]] = {

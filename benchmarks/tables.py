@@ -8,7 +8,7 @@ it prints the tropical time (the full ``tropdeg.degree`` call as users make it: 
 ξ, certified generic by the run) and, where Macaulay2 is installed, the time of the fastest
 finite-field baseline we know for one random
 linear section of the same X_[u] (F4 over Z/65521 with the torus imposed by a Rabinowitsch
-variable, :mod:`tropdeg.section`) and the ratio baseline / tropical.
+variable, :mod:`tropdeg.algebra.section`) and the ratio baseline / tropical.
 
     python benchmarks/tables.py              # all 17 entries, with the Macaulay2 baseline
     python benchmarks/tables.py --no-m2      # tropical only
@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import tropdeg  # noqa: E402
 from tropdeg import native  # noqa: E402
-from tropdeg.config import radial  # noqa: E402
+from tropdeg.models.config import radial  # noqa: E402
 
 CONFIGS = {
     "T1u": radial(1, 1, shared=True),
@@ -56,7 +56,7 @@ def main() -> int:
         entries = [e for e in ENTRIES if e in wanted]
     use_m2 = not args.no_m2 and shutil.which("M2") is not None
     if use_m2:
-        from tropdeg.section import section_count
+        from tropdeg.algebra.section import section_count
     print(f"engine inner loops: {native.status()}")
     print(f"start-up (Python, import tropdeg): {startup:.3f} s")
     print(f"{'entry':<9}{'degree':>7}{'tropical s':>12}{'M2 s':>9}{'M2/trop':>9}")

@@ -18,8 +18,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from tropdeg.chambers import DATA_DIR, compute_chow_polytope, verify_certificate
-from tropdeg.chambers import write_chow_polytope as write
+from tropdeg.chambers.polytope import DATA_DIR, compute_chow_polytope, verify_certificate
+from tropdeg.chambers.polytope import write_chow_polytope as write
 
 
 def main(argv: list[str] | None = None) -> int:

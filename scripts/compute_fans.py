@@ -13,8 +13,8 @@ and the cache file ``fans/M.json.gz`` (through :func:`store`).
 Method (Table 4 of Kileel-Kukelova-Pajdla-Sturmfels):
 
 * F is a hypersurface: ``gfan _tropicalhypersurface``.
-* E, G, G', G'': a random point of X over Puiseux series (``tropdeg.puiseux``, seeded) has a
-  valuation vector in trop(X).  Negated and shifted (gfan uses max) it is a weight w.
+* E, G, G', G'': a random point of X over Puiseux series (``tropdeg.tropical.puiseux``,
+  seeded) has a valuation vector in trop(X).  Negated and shifted (gfan uses max) it is a weight w.
   ``gfan _initialforms --ideal --pair`` gives the pair (GB of in_w I, GB of I);
   ``gfan _homogeneityspace`` of in_w I checks that w is in the relative interior of a maximal
   cone (dimension = Krull dimension of I), otherwise the next seed is drawn; then
@@ -58,8 +58,8 @@ sys.path.insert(0, str(ROOT))
 
 from tropdeg.backends import gfan  # noqa: E402
 from tropdeg.errors import TropdegError  # noqa: E402
-from tropdeg.models import Model, builtin_model  # noqa: E402
-from tropdeg.puiseux import gfan_weight, random_point, valuation_vector  # noqa: E402
+from tropdeg.models.model import Model, builtin_model  # noqa: E402
+from tropdeg.tropical.puiseux import gfan_weight, random_point, valuation_vector  # noqa: E402
 
 MODELS = ("F", "E", "G", "Gp", "Gpp")
 MAX_SEEDS = 50
@@ -212,9 +212,9 @@ def compute_one(name: str, timeout: float) -> tuple[str, dict[str, Any], list[st
 
 def store(model_name: str, gfan_text: str, provenance: dict[str, Any], fans_dir: Path) -> None:
     """Write the cache file ``fans/<model>.json.gz`` through tropdeg.cache."""
-    from tropdeg.cache import write_fan
-    from tropdeg.fan import Fan
-    from tropdeg.torus import stabilizer_of_model
+    from tropdeg.models.torus import stabilizer_of_model
+    from tropdeg.tropical.cache import write_fan
+    from tropdeg.tropical.fan import Fan
 
     write_fan(
         fans_dir / f"{model_name}.json.gz",
@@ -226,7 +226,7 @@ def store(model_name: str, gfan_text: str, provenance: dict[str, Any], fans_dir:
 
 def rewrite(model_name: str, fans_dir: Path) -> None:
     """Re-encode ``fans/<model>.json.gz`` in the current cache format (fan and provenance kept)."""
-    from tropdeg.cache import read_fan, write_fan
+    from tropdeg.tropical.cache import read_fan, write_fan
 
     path = fans_dir / f"{model_name}.json.gz"
     record = read_fan(path)

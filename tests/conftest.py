@@ -12,7 +12,7 @@ import shutil
 
 import pytest
 
-from tropdeg import native
+from tropdeg.engine import native
 
 TOOLS = {
     "gfan": lambda: shutil.which(os.environ.get("TROPDEG_GFAN", "gfan")) is not None,

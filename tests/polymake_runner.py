@@ -28,7 +28,7 @@ vertex ``(1, 0, ..., 0)`` in every maximal cell.
 The degree of a cycle is the total weight of its intersection product with the uniform
 tropical linear space of complementary dimension in the same convention
 (``intersection.rules``, ``degree``); for ``Min`` that is the standard linear space whose
-minimum is attained at least codim + 1 times, the space used by :mod:`tropdeg.intersection`.
+minimum is attained at least codim + 1 times, the space used by :mod:`tropdeg.engine.problem`.
 a-tint's ``DEGREE`` computes it as a power of the divisor of min/max(x_0, ..., x_{n-1}) − x_0;
 :func:`cycle_degree` by default forms the intersection product ``intersect(C, L)`` instead
 (its cost grows with the number of cones of L, binomial(n, dim C)).  polymake 4.6's a-tint

@@ -4,7 +4,7 @@ By Theorem 4.4, trop(X_[u]) = Φ_*(trop(X) × R^r) with Φ(w, s)_{(i,a)} = w_i +
 the pushforward is built explicitly as a weighted fan — the cone Φ(σ × R^r) gets the weight
 m_σ · [saturation : Φ(L_σ ⊕ Z^r)], L_σ = span(σ) ∩ Z^{n+1}, from :mod:`tropdeg.lattice` —
 and a-tint intersects it with a generic linear space (``Cycle::DEGREE``).  That number is the
-engine's raw count δ · deg X_[u]; :mod:`tropdeg.intersection` is not used to build the fan.
+engine's raw count δ · deg X_[u]; :mod:`tropdeg.engine.problem` is not used to build the fan.
 
 a-tint (polymake 4.6) has no pushforward along a linear map, and its ``make_complex`` (the
 refinement of overlapping cells) gives wrong degrees for cells with a lineality space, so
@@ -17,16 +17,16 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import polymake_runner as polymake
 import pytest
 
 import tropdeg
 from tropdeg import lattice
-from tropdeg.backends import polymake
-from tropdeg.config import Configuration, parse_configuration, radial
 from tropdeg.errors import ToolError
-from tropdeg.fan import Convention, Fan
-from tropdeg.models import Model, builtin_model, model_from_equations
-from tropdeg.variety import tropical_variety
+from tropdeg.models.config import Configuration, parse_configuration, radial
+from tropdeg.models.model import Model, builtin_model, model_from_equations
+from tropdeg.tropical.fan import Convention, Fan
+from tropdeg.tropical.variety import tropical_variety
 
 pytestmark = pytest.mark.polymake
 

@@ -1,4 +1,4 @@
-"""Fan cache files: provenance, checksums, corruption, atomic writes (tropdeg.cache)."""
+"""Fan cache files: provenance, checksums, corruption, atomic writes (tropdeg.tropical.cache)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import json
 import numpy as np
 import pytest
 
-from tropdeg import cache
 from tropdeg.errors import CacheError, FanError
-from tropdeg.fan import Convention, Fan, LevelArrays
-from tropdeg.models import builtin_model
+from tropdeg.models.model import builtin_model
+from tropdeg.tropical import cache
+from tropdeg.tropical.fan import Convention, Fan, LevelArrays
 
 PROVENANCE_KEYS = {
     "gfan_version",

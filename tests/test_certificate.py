@@ -1,4 +1,4 @@
-"""Certificates: written by the engine, verified term by term without it (tropdeg.certificate)."""
+"""Certificates: written by the engine, verified term by term without it (tropdeg.engine.certificate)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import re
 import pytest
 
 import tropdeg
-from tropdeg.certificate import cached_fan, check
 from tropdeg.cli import main
-from tropdeg.config import radial
+from tropdeg.engine.certificate import cached_fan, check
 from tropdeg.errors import CertificateError
+from tropdeg.models.config import radial
 
 pytestmark = pytest.mark.normaliz
 

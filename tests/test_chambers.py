@@ -8,21 +8,18 @@ from itertools import permutations
 import pytest
 
 import tropdeg
-from tropdeg.chambers import (
-    DATA_DIR,
+from tropdeg.algebra.chow import hypersurface_degree
+from tropdeg.chambers.landscape import (
     Piece,
     certified_pieces,
-    chow_polytope,
     fit_pieces,
     landscape,
     parse_affine,
     parse_family,
-    support,
-    verify_certificate,
 )
-from tropdeg.chow import hypersurface_degree
+from tropdeg.chambers.polytope import DATA_DIR, chow_polytope, support, verify_certificate
 from tropdeg.errors import CacheError, ConfigError
-from tropdeg.models import MATRIX_VARIABLES, builtin_model
+from tropdeg.models.model import MATRIX_VARIABLES, builtin_model
 
 MODELS = ["F", "E", "G", "Gp", "Gpp"]
 # Both cameras distorted: the right camera's columns by p, the left camera's rows by q.

@@ -1,4 +1,4 @@
-"""Theorem 3.2 and Example 3.4 (tropdeg.chow), against the paper and the tropical engine."""
+"""Theorem 3.2 and Example 3.4 (tropdeg.algebra.chow), against the paper and the tropical engine."""
 
 from __future__ import annotations
 
@@ -7,10 +7,16 @@ import random
 import pytest
 
 import tropdeg
-from tropdeg.chow import chow_degree, chow_point, hypersurface_degree, saturate, top_components
-from tropdeg.config import parse_configuration, radial
+from tropdeg.algebra.chow import (
+    chow_degree,
+    chow_point,
+    hypersurface_degree,
+    saturate,
+    top_components,
+)
 from tropdeg.errors import MethodError
-from tropdeg.models import MATRIX_VARIABLES, builtin_model
+from tropdeg.models.config import parse_configuration, radial
+from tropdeg.models.model import MATRIX_VARIABLES, builtin_model
 
 U = radial(1, 1, shared=True)
 V = radial(0, 1)
@@ -85,7 +91,7 @@ def test_chow_and_tropical_agree_on_random_configurations(name):
 @pytest.mark.parametrize("name", ["F", "E", "Gp"])
 def test_corollary_3_3_decides_when_the_bound_is_attained(name):
     """Prop. 3.1's bound is attained iff V(L_u) ∩ X = ∅ (two computations that must agree)."""
-    from tropdeg.chow import corollary_3_3
+    from tropdeg.algebra.chow import corollary_3_3
 
     model = builtin_model(name)
     rng = random.Random(f"cor-{name}")
@@ -104,8 +110,8 @@ def test_proposition_3_1_is_attained_in_general_position(user_cache):
     """After a generic linear change of coordinates the bound deg(X)·(u_c + … + u_n) holds."""
     import sympy
 
-    from tropdeg.chow import corollary_3_3
-    from tropdeg.models import model_from_equations
+    from tropdeg.algebra.chow import corollary_3_3
+    from tropdeg.models.model import model_from_equations
 
     rng = random.Random(11)
     x = sympy.Matrix(3, 3, sympy.symbols(" ".join(MATRIX_VARIABLES)))
@@ -128,7 +134,7 @@ def test_table_2_by_proposition_4_2(name, expected):
 
 @pytest.mark.gfan
 def test_the_chow_point_is_a_vertex_of_the_cached_chow_polytope():
-    from tropdeg.chambers import chow_polytope
+    from tropdeg.chambers.polytope import chow_polytope
 
     for name in ("E", "Gp"):
         result = tropdeg.degree(name, U, method="chow")

@@ -1,4 +1,4 @@
-"""Tests for tropdeg.config: distortion configurations u and the matrix ũ (paper Sect. 2, 4)."""
+"""Tests for tropdeg.models.config: distortion configurations u and the matrix ũ (paper Sect. 2, 4)."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from tropdeg.config import (
+from tropdeg.errors import ConfigError
+from tropdeg.models.config import (
     CAMERA_COORDINATES,
     Configuration,
     load_configuration,
     parse_configuration,
     radial,
 )
-from tropdeg.errors import ConfigError
 
 C = CAMERA_COORDINATES
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

@@ -9,9 +9,9 @@ from __future__ import annotations
 import pytest
 
 import tropdeg
-from tropdeg.config import parse_configuration, radial
 from tropdeg.errors import ConfigError, DimensionError, MethodError, ModelError
-from tropdeg.models import MATRIX_VARIABLES, builtin_model
+from tropdeg.models.config import parse_configuration, radial
+from tropdeg.models.model import MATRIX_VARIABLES, builtin_model, model_from_equations
 
 U = radial(1, 1, shared=True)  # Table 1's u = (0,0,1,0,0,1,1,1,2)
 V = radial(0, 1)  # Table 1's v = (0,0,1,0,0,1,0,0,1)
@@ -97,7 +97,7 @@ def test_no_bound_without_a_decomposition():
 
 def test_a_user_model_bound_uses_the_computed_degree_of_x(user_cache):
     """deg X of a user model is not stored: the engine counts it (r = 0) for the bound."""
-    conic = tropdeg.models.model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
+    conic = model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
     config = parse_configuration({"u": [0, 1, 1]}, conic.variables)
     result = tropdeg.degree(conic, config)
     assert (result.bound, result.bound_rule) == (2 * (1 + 1), "Proposition 3.1")
@@ -105,16 +105,14 @@ def test_a_user_model_bound_uses_the_computed_degree_of_x(user_cache):
 
 
 def test_a_wrong_declared_degree_of_a_user_model_is_refused(user_cache):
-    conic = tropdeg.models.model_from_equations(
-        "conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"], degree=1
-    )
+    conic = model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"], degree=1)
     with pytest.raises(ModelError, match="declares degree 1, but trop"):
         tropdeg.degree(conic, parse_configuration({"u": [0, 1, 1]}, conic.variables))
 
 
 def test_fibre_degree_of_a_conic(user_cache):
     """X = V(x1^2 - x0 x2), u = ({0}, {1}, {0}): X_[u] = P^2 has degree 1, the raw count is 2."""
-    conic = tropdeg.models.model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
+    conic = model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
     config = parse_configuration({"sets": {"x1": [[1]]}}, conic.variables)
     result = tropdeg.degree(conic, config)
     assert (result.raw, result.delta, result.degree, result.dim) == (2, 2, 1, 2)
@@ -202,7 +200,7 @@ def test_errata_are_confirmed_by_two_methods(name, config, expected):
 
 @pytest.mark.macaulay2
 def test_method_all_on_a_conic_divides_by_delta(user_cache):
-    conic = tropdeg.models.model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
+    conic = model_from_equations("conic", ("x0", "x1", "x2"), ["x1^2 - x0*x2"])
     config = parse_configuration({"sets": {"x1": [[1]]}}, conic.variables)
     result = tropdeg.degree(conic, config, method="all")
     assert result.degree == 1 and result.delta == 2

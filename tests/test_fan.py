@@ -1,14 +1,14 @@
-"""Weighted fans: parsing, conventions, derived data, balancing (tropdeg.fan)."""
+"""Weighted fans: parsing, conventions, derived data, balancing (tropdeg.tropical.fan)."""
 
 from __future__ import annotations
 
 import pytest
 import sympy
 
-from tropdeg.cache import builtin_fan_path, read_fan
 from tropdeg.errors import FanError
-from tropdeg.fan import Convention, FaceLattice, Fan
-from tropdeg.models import builtin_model
+from tropdeg.models.model import builtin_model
+from tropdeg.tropical.cache import builtin_fan_path, read_fan
+from tropdeg.tropical.fan import Convention, FaceLattice, Fan
 
 # Table 4 of the paper, in R^9/R1 (dimension, lineality, f-vector, multiplicities).  The text
 # copy's OCR is damaged; the rows of G and G' are printed the other way round (see README,

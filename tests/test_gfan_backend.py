@@ -9,8 +9,8 @@ import pytest
 
 from tropdeg.backends import gfan
 from tropdeg.errors import ToolError
-from tropdeg.models import builtin_model
-from tropdeg.puiseux import gfan_weight, random_point, valuation_vector
+from tropdeg.models.model import builtin_model
+from tropdeg.tropical.puiseux import gfan_weight, random_point, valuation_vector
 
 HAVE_GFAN = shutil.which("gfan") is not None
 

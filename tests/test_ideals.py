@@ -1,4 +1,4 @@
-"""Theorem 3.10 and Proposition 4.2 (tropdeg.ideals), against the paper and Macaulay2."""
+"""Theorem 3.10 and Proposition 4.2 (tropdeg.algebra.ideals), against the paper and Macaulay2."""
 
 from __future__ import annotations
 
@@ -9,9 +9,7 @@ from math import comb
 import pytest
 import sympy
 
-from tropdeg.config import parse_configuration, radial
-from tropdeg.errors import MethodError
-from tropdeg.ideals import (
+from tropdeg.algebra.ideals import (
     Poly,
     decompose,
     distort,
@@ -26,7 +24,9 @@ from tropdeg.ideals import (
     scroll_initial_terms,
     scroll_minors,
 )
-from tropdeg.models import builtin_model, model_from_equations
+from tropdeg.errors import MethodError
+from tropdeg.models.config import parse_configuration, radial
+from tropdeg.models.model import builtin_model, model_from_equations
 
 U = radial(1, 1, shared=True)  # u = (0,0,1,0,0,1,1,1,2), Table 1
 V = radial(0, 1)  # v = (0,0,1,0,0,1,0,0,1), Table 1 and Example 2.5
@@ -322,7 +322,7 @@ def test_table_3_swapped_rows_mingens():
 @pytest.mark.gfan
 def test_more_than_ten_variables():
     """A user model in 12 variables: gfan 0.6.2 misreads x11 as x1 in a ring x0..x11, so
-    tropdeg.ideals renames to x00..x11 (here the degree 8 of F_[v] is the checked value)."""
+    tropdeg.algebra.ideals renames to x00..x11 (here the degree 8 of F_[v] is the checked value)."""
     ideal = ideal_of_distortion(builtin_model("F"), V)
     model = model_from_equations("Fv", ideal.variables, ideal.generators, dim=8)
     w = parse_configuration({"u": [0] * 8 + [1] * 4, "parameters": ["l2"]}, model.variables)

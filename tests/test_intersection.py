@@ -9,11 +9,12 @@ from fractions import Fraction
 import pytest
 
 from tropdeg import lattice
-from tropdeg.config import parse_configuration, radial
 from tropdeg.degree import random_translate
-from tropdeg.intersection import NotGeneric, count
-from tropdeg.models import MATRIX_VARIABLES
-from tropdeg.variety import tropical_variety
+from tropdeg.engine.count import count
+from tropdeg.engine.problem import NotGeneric
+from tropdeg.models.config import parse_configuration, radial
+from tropdeg.models.model import MATRIX_VARIABLES
+from tropdeg.tropical.variety import tropical_variety
 
 
 def _xi(config, seed):
@@ -45,7 +46,7 @@ def _minimal_terms(monomials, w):
 def brute_force(fan, config, xi, monomials):
     """Σ m_σ |det A_σ[T]| over ALL (k+1)-subsets T for a hypersurface: the definition.
 
-    Shares nothing with tropdeg.intersection: a lattice basis of span σ by saturation, every
+    Shares nothing with tropdeg.engine.rational: a lattice basis of span σ by saturation, every
     subset T, an exact solve, the tie condition, and relint σ tested as "the terms of the
     polynomial that attain the minimum at w are those that attain it inside σ".
     """
@@ -101,7 +102,7 @@ def test_batched_and_rational_engines_find_the_same_terms(name, config):
 
 
 def test_the_state_reads_w_from_the_rows_of_exponent_zero():
-    from tropdeg.batched import Engine
+    from tropdeg.engine.batched import Engine
 
     fan = tropical_variety("F").fan
     plain, shifted = radial(1, 1), radial(1, 1).shifted((1, 0))
@@ -149,7 +150,7 @@ def test_w_from_the_rows_of_exponent_zero_is_exact_for_large_scales():
     """c·w = S_(i,0) + c·ξ_(i,0) is formed with Python integers when int64 could overflow."""
     import numpy as np
 
-    from tropdeg.batched import Engine, _Points
+    from tropdeg.engine.batched import Engine, _Points
 
     fan = tropical_variety("F").fan
     config = radial(1, 1)

@@ -1,4 +1,4 @@
-"""Tests for tropdeg.models: parsing, validation, hashing, and the built-in ideals."""
+"""Tests for tropdeg.models.model: parsing, validation, hashing, and the built-in ideals."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ import pytest
 import sympy
 
 from tropdeg.errors import ModelError
-from tropdeg.models import (
+from tropdeg.models.model import (
     BUILTIN_NAMES,
     MATRIX_VARIABLES,
     builtin_model,
     load_model,
     model_from_equations,
 )
-from tropdeg.puiseux import evaluate, gfan_weight, random_point, valuation_vector
+from tropdeg.tropical.puiseux import evaluate, gfan_weight, random_point, valuation_vector
 
 # ----------------------------------------------------------------------------- helpers
 

@@ -7,11 +7,11 @@ import random
 import numpy as np
 import pytest
 
-from tropdeg import batched, native
-from tropdeg.config import radial
 from tropdeg.degree import random_translate
-from tropdeg.intersection import count
-from tropdeg.variety import tropical_variety
+from tropdeg.engine import batched, native
+from tropdeg.engine.count import count
+from tropdeg.models.config import radial
+from tropdeg.tropical.variety import tropical_variety
 
 pytestmark = pytest.mark.kernels
 

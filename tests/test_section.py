@@ -1,4 +1,4 @@
-"""Tests for tropdeg.section (finite-field linear-section counts) and its Macaulay2 runner."""
+"""Tests for tropdeg.algebra.section (finite-field linear-section counts) and its Macaulay2 runner."""
 
 from __future__ import annotations
 
@@ -6,17 +6,17 @@ import shutil
 
 import pytest
 
-from tropdeg.backends import macaulay2
-from tropdeg.config import parse_configuration, radial
-from tropdeg.errors import ConfigError, MethodError, ToolError
-from tropdeg.models import builtin_model, model_from_equations
-from tropdeg.section import (
+from tropdeg.algebra.section import (
     DEFAULT_PRIME,
     SectionResult,
     section_count,
     section_degree_checked,
     section_script,
 )
+from tropdeg.backends import macaulay2
+from tropdeg.errors import ConfigError, MethodError, ToolError
+from tropdeg.models.config import parse_configuration, radial
+from tropdeg.models.model import builtin_model, model_from_equations
 
 HAVE_M2 = shutil.which("M2") is not None
 needs_m2 = pytest.mark.skipif(not HAVE_M2, reason="Macaulay2 (M2) not installed")
@@ -144,7 +144,7 @@ def test_m2_timeout_kills_and_raises(fresh_lookup):
 
 
 def test_checked_rejects_disagreeing_seeds(monkeypatch):
-    from tropdeg import section
+    from tropdeg.algebra import section
 
     def fake(model, config, *, seed, prime, timeout):
         return SectionResult(10 + seed, prime, seed, 2, 0.0, 0.0, "fake", "")

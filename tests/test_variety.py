@@ -9,8 +9,8 @@ import pytest
 from tropdeg.backends import gfan
 from tropdeg.cli import main
 from tropdeg.errors import CacheError, ModelError, ToolError
-from tropdeg.fan import Convention
-from tropdeg.variety import describe, tropical_variety
+from tropdeg.tropical.fan import Convention
+from tropdeg.tropical.variety import describe, tropical_variety
 
 CUBIC = {
     "name": "twisted cubic",

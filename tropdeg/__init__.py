@@ -10,22 +10,58 @@ solutions of the minimal problem of a camera model with lens distortion.
 16
 """
 
-from tropdeg.config import Configuration, load_configuration, parse_configuration, radial
-from tropdeg.degree import DegreeResult, degree
-from tropdeg.errors import TropdegError
-from tropdeg.models import Model, builtin_model, load_model
-from tropdeg.variety import TropicalVariety, tropical_variety
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
+# The public API, each name imported from its module on first use (PEP 562), so that
+# ``import tropdeg`` and the command line load only what they need.
+_EXPORTS = {
+    "Configuration": "tropdeg.models.config",
+    "load_configuration": "tropdeg.models.config",
+    "parse_configuration": "tropdeg.models.config",
+    "radial": "tropdeg.models.config",
+    "TropdegError": "tropdeg.errors",
+    "Model": "tropdeg.models.model",
+    "builtin_model": "tropdeg.models.model",
+    "load_model": "tropdeg.models.model",
+    "TropicalVariety": "tropdeg.tropical.variety",
+    "tropical_variety": "tropdeg.tropical.variety",
+    "chow_polytope": "tropdeg.chambers.polytope",
+    "landscape": "tropdeg.chambers.landscape",
+}
+
+# Bound at import: the function tropdeg.degree hides the module of the same name, and a lazy
+# binding would lose to the module once something imports it (tropdeg.degree is light).
+from tropdeg.degree import DegreeResult, degree  # noqa: E402
+
+if TYPE_CHECKING:
+    from tropdeg.chambers.landscape import landscape
+    from tropdeg.chambers.polytope import chow_polytope
+    from tropdeg.errors import TropdegError
+    from tropdeg.models.config import (
+        Configuration,
+        load_configuration,
+        parse_configuration,
+        radial,
+    )
+    from tropdeg.models.model import Model, builtin_model, load_model
+    from tropdeg.tropical.variety import TropicalVariety, tropical_variety
+
 
 def __getattr__(name: str) -> object:
-    """``tropdeg.landscape`` and ``tropdeg.chow_polytope``, imported on first use."""
-    if name in ("landscape", "chow_polytope"):
-        from tropdeg import chambers
-
-        return getattr(chambers, name)
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'tropdeg' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
 
 
 __all__ = [

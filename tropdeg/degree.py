@@ -1,13 +1,13 @@
 """deg X_[u]: the library entry point, ``tropdeg.degree(model, config)``.
 
-The tropical method (Theorem 4.4 and the stable intersection of :mod:`tropdeg.intersection`):
+The tropical method (Theorem 4.4 and the stable intersection of :mod:`tropdeg.engine.problem`):
 
     deg X_[u] = (1/δ) · Σ_{(σ, T)} m_σ · |det A_σ[T]|,
 
 computed for one translate ξ, which a finished run certifies generic (the lexicographic
-perturbation argument of :mod:`tropdeg.intersection`); further seeds give independent checks,
+perturbation argument of :mod:`tropdeg.engine.problem`); further seeds give independent checks,
 which must agree.  δ is the degree of
-X × (C*)^r → X_[u] (:mod:`tropdeg.torus`).  The result also reports the Proposition 3.1 bound
+X × (C*)^r → X_[u] (:mod:`tropdeg.models.torus`).  The result also reports the Proposition 3.1 bound
 deg(X)·(u_c + … + u_n) when u is a one-parameter configuration of initial segments, iterated
 along the decomposition of Proposition 4.2 when u is a succession of them.
 """
@@ -18,14 +18,17 @@ import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from tropdeg.config import Configuration, parse_configuration
-from tropdeg.errors import MethodError, ModelError
-from tropdeg.intersection import IntersectionCount, NotGeneric, count
-from tropdeg.models import Model, is_builtin
-from tropdeg.torus import fibre_degree
-from tropdeg.variety import TropicalVariety, tropical_variety
+from tropdeg.errors import CertificateError, InternalError, MethodError, ModelError
+
+# The library is imported where it is used: ``import tropdeg`` binds tropdeg.degree (the
+# function, which hides this module's name) and must stay cheap for the command line.
+if TYPE_CHECKING:
+    from tropdeg.engine.problem import IntersectionCount
+    from tropdeg.models.config import Configuration
+    from tropdeg.models.model import Model
+    from tropdeg.tropical.variety import TropicalVariety
 
 METHODS = ("tropical", "chow", "section", "all")
 
@@ -75,7 +78,11 @@ class DegreeResult:
             "bound_attained": None if self.bound is None else self.bound == self.degree,
             "method": self.method,
             **(
-                {"translates": len(self.counts), "engine": self.counts[0].engine}
+                {
+                    "translates": len(self.counts),
+                    "engine": self.counts[0].engine,
+                    "fallback": next((c.fallback for c in self.counts if c.fallback), None),
+                }
                 if self.counts
                 else {}
             ),
@@ -98,10 +105,15 @@ class DegreeResult:
         }
 
     def certificate(self) -> dict[str, Any]:
-        """The terms of each count and the data to recheck them (:mod:`tropdeg.certificate`)."""
-        from tropdeg.certificate import document
+        """The terms of each count, and the data to recheck them (a certificate)."""
+        from tropdeg.engine.certificate import document
 
-        return document(self)
+        if not self.counts or self.variety is None or self.config is None:
+            raise CertificateError(
+                f"a {self.method} result has no stable-intersection terms to certify; "
+                "use the tropical method"
+            )
+        return document(self.to_json(), self.variety, self.config, self.counts)
 
 
 def degree(
@@ -111,6 +123,7 @@ def degree(
     method: str = "tropical",
     seeds: tuple[int, ...] = (1,),
     progress: Callable[[int, int], None] | None = None,
+    engine: str = "auto",
 ) -> DegreeResult:
     """deg X_[u] for a model (built-in name, user-file path or Model) and a configuration.
 
@@ -120,13 +133,20 @@ def degree(
     * ``"tropical"`` — stable intersection (Theorem 4.4) for the translate ξ drawn from each
       seed; one finished count is certified generic, and all counts must agree;
     * ``"chow"`` — Theorem 3.2 for one parameter with initial segments: u · Chow point of
-      in_{−u}(X), from a Gröbner basis (:mod:`tropdeg.chow`); for several parameters whose
+      in_{−u}(X), from a Gröbner basis (:mod:`tropdeg.algebra.chow`); for several parameters whose
       sets decompose (Proposition 4.2, e.g. order ideals), Theorem 3.10 builds I(X_[v]) and
-      Theorem 3.2 is applied to it (:mod:`tropdeg.ideals`), sharing no code with the engine;
+      Theorem 3.2 is applied to it (:mod:`tropdeg.algebra.ideals`), sharing no code with the engine;
     * ``"section"`` — count the points of a random linear section over a finite field with
-      Macaulay2 (:mod:`tropdeg.section`), for two seeds and primes;
+      Macaulay2 (:mod:`tropdeg.algebra.section`), for two seeds and primes;
     * ``"all"`` — every method; raises MethodError if any two disagree.
+
+    ``engine`` chooses the stable-intersection engine (:mod:`tropdeg.engine.count`):
+    ``"auto"`` (batched, and rational only at a capacity limit, recorded in each count's
+    ``fallback``), ``"batched"`` (or raise) or ``"rational"``.
     """
+    from tropdeg.models.torus import fibre_degree
+    from tropdeg.tropical.variety import tropical_variety
+
     if method not in METHODS:
         raise MethodError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if len(set(seeds)) != len(seeds):
@@ -141,7 +161,7 @@ def degree(
     bound, bound_rule = proposition_3_1_bound(variety, cfg)  # once, for whichever method
     result: DegreeResult
     if method == "all":
-        parts = [_tropical(variety, cfg, delta, seeds, progress, start)]
+        parts = [_tropical(variety, cfg, delta, seeds, progress, start, engine)]
         if chow_applies(cfg):
             parts.append(_chow(variety, cfg, delta, time.perf_counter()))
         parts.append(_section(variety, cfg, delta, seeds, time.perf_counter()))
@@ -170,7 +190,7 @@ def degree(
     elif method == "chow":
         result = _chow(variety, cfg, delta, start)
     else:
-        result = _tropical(variety, cfg, delta, seeds, progress, start)
+        result = _tropical(variety, cfg, delta, seeds, progress, start, engine)
     return replace(result, bound=bound, bound_rule=bound_rule)
 
 
@@ -181,20 +201,20 @@ def _tropical(
     seeds: tuple[int, ...],
     progress: Callable[[int, int], None] | None,
     start: float,
+    engine: str = "auto",
 ) -> DegreeResult:
     """Stable intersection for each seed's ξ; all counts must agree."""
     if not seeds:
         raise MethodError("the tropical method needs at least one seed for the translate ξ")
-    counts = tuple(_count_with_seed(variety, cfg, seed, progress) for seed in seeds)
+    counts = tuple(_count_with_seed(variety, cfg, seed, progress, engine) for seed in seeds)
     totals = {c.total for c in counts}
     if len(totals) != 1:
-        raise MethodError(
-            f"the stable intersection numbers for independent translates differ ({sorted(totals)});"
-            " this is a bug in tropdeg, please report it with the configuration"
+        raise InternalError(
+            f"the stable intersection numbers for independent translates differ ({sorted(totals)})"
         )
     raw = totals.pop()
     if raw % delta:
-        raise MethodError(f"internal: raw count {raw} is not divisible by δ = {delta}")
+        raise InternalError(f"the raw count {raw} is not divisible by δ = {delta}")
     return _result(variety, cfg, delta, raw // delta, "tropical", start, counts=counts)
 
 
@@ -231,7 +251,7 @@ def _result(
 
 def chow_applies(cfg: Configuration) -> bool:
     """Whether Theorem 3.2 applies, directly or after Proposition 4.2's decomposition."""
-    from tropdeg.ideals import decompose
+    from tropdeg.algebra.ideals import decompose
 
     if cfg.is_one_parameter_initial_segments():
         return True
@@ -246,10 +266,10 @@ def _chow(variety: TropicalVariety, cfg: Configuration, delta: int, start: float
     """Theorem 3.2: u · (Chow point of in_{−u}(X)).
 
     For several parameters, Proposition 4.2 first: X_[u] = (X_[v])_[w], with I(X_[v]) by
-    Theorem 3.10 (:func:`tropdeg.ideals.iterated_degree`).
+    Theorem 3.10 (:func:`tropdeg.algebra.ideals.iterated_degree`).
     """
-    from tropdeg.chow import chow_degree
-    from tropdeg.ideals import iterated_degree
+    from tropdeg.algebra.chow import chow_degree
+    from tropdeg.algebra.ideals import iterated_degree
 
     point: tuple[int, ...] | None = None
     if cfg.is_one_parameter_initial_segments():
@@ -268,7 +288,7 @@ def _section(
     start: float,
 ) -> DegreeResult:
     """Finite-field point count of a random linear section (Macaulay2), two seeds."""
-    from tropdeg.section import section_degree_checked
+    from tropdeg.algebra.section import section_degree_checked
 
     section_seeds = seeds if len(seeds) >= 2 else (seeds[0], seeds[0] + 1)
     degree = section_degree_checked(variety.model, cfg, delta, section_seeds)
@@ -278,6 +298,8 @@ def _section(
 def _as_configuration(
     config: Configuration | dict[str, Any] | None, variety: TropicalVariety
 ) -> Configuration:
+    from tropdeg.models.config import Configuration, parse_configuration
+
     coordinates = variety.model.variables
     if config is None:
         return parse_configuration({"sets": {}}, coordinates)
@@ -298,12 +320,16 @@ def _count_with_seed(
     cfg: Configuration,
     seed: int,
     progress: Callable[[int, int], None] | None,
+    engine: str = "auto",
 ) -> IntersectionCount:
+    from tropdeg.engine.count import count
+    from tropdeg.engine.problem import NotGeneric
+
     rng = random.Random(seed)
     for _ in range(MAX_DRAWS):
         xi = random_translate(cfg, rng)
         try:
-            return count(variety.fan, cfg, xi, progress)
+            return count(variety.fan, cfg, xi, progress, engine)
         except NotGeneric:
             continue
     raise MethodError(f"no generic translate found in {MAX_DRAWS} draws (seed {seed})")
@@ -322,7 +348,7 @@ def proposition_3_1_bound(variety: TropicalVariety, cfg: Configuration) -> tuple
     the first order that does when r > MAX_ORDERS_R, as r! grows fast).  ``rule`` says which
     applied, or why none does.  deg X is :func:`degree_of_x`.
     """
-    from tropdeg.ideals import decompositions
+    from tropdeg.algebra.ideals import decompositions
 
     if cfg.r == 0:
         return None, "n/a (no distortion)"
@@ -349,17 +375,20 @@ def degree_of_x(variety: TropicalVariety) -> int:
 
     A degree that a user model file declares is checked against that count.
     """
+    from tropdeg.models.model import is_builtin
+    from tropdeg.models.torus import fibre_degree
+
     if is_builtin(variety.model) and variety.model.degree is not None:
         return variety.model.degree
-    key = "degree of X"
-    if key not in variety.fan._cache:
+    memo = variety.fan.memo
+    if memo.degree is None:
         cfg = _as_configuration(None, variety)
         raw = _count_with_seed(variety, cfg, 1, None).total
         delta = fibre_degree(variety.stabilizer, cfg, variety.fan.dim - 1)
         if raw % delta:
-            raise MethodError(f"internal: raw count {raw} of X is not divisible by δ = {delta}")
-        variety.fan._cache[key] = raw // delta
-    counted: int = variety.fan._cache[key]
+            raise InternalError(f"the raw count {raw} of X is not divisible by δ = {delta}")
+        memo.degree = raw // delta
+    counted = memo.degree
     declared = variety.model.degree
     if declared is not None and declared != counted:
         raise ModelError(

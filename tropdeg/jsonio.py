@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from tropdeg.cache import atomic_write_bytes
 from tropdeg.errors import OutputError, TropdegError
+from tropdeg.tropical.cache import atomic_write_bytes
 
 
 class DuplicateKey(ValueError):

@@ -24,9 +24,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations, product
 
-from tropdeg.config import Configuration
 from tropdeg.errors import MethodError
-from tropdeg.models import Model
+from tropdeg.models.config import Configuration
+from tropdeg.models.model import Model
 
 Monomial = tuple[int, ...]
 

@@ -23,7 +23,7 @@ faster than saturating by λ_1⋯λ_r).
 
 **Raw count versus degree.**  The solutions are the preimage φ^{-1}(L ∩ X_[u]).  Over a dense
 open U ⊂ X_[u] the map φ is finite étale of degree δ (the generic fibre; see
-:func:`tropdeg.torus.fibre_degree`), and a general L of codimension k = dim X_[u] meets
+:func:`tropdeg.models.torus.fibre_degree`), and a general L of codimension k = dim X_[u] meets
 X_[u] only inside U (the complement has dimension < k) and transversally.  So the system has
 exactly **raw_count = δ · deg X_[u]** solutions, all reduced: the quotient's dimension counts
 points, not multiplicities.  :func:`section_count` returns the raw count; the caller divides by
@@ -53,9 +53,9 @@ from dataclasses import dataclass
 import sympy
 
 from tropdeg.backends import macaulay2
-from tropdeg.config import Configuration
 from tropdeg.errors import ConfigError, MethodError
-from tropdeg.models import Model
+from tropdeg.models.config import Configuration
+from tropdeg.models.model import Model
 
 __all__ = [
     "DEFAULT_PRIME",
@@ -291,7 +291,7 @@ def section_degree_checked(
 ) -> int:
     """deg X_[u] = raw count / δ, trusted only if the counts for all ``seeds`` agree.
 
-    ``delta`` is the degree of the generic fibre of (20) (:func:`tropdeg.torus.fibre_degree`;
+    ``delta`` is the degree of the generic fibre of (20) (:func:`tropdeg.models.torus.fibre_degree`;
     δ = 1 whenever every distorted coordinate keeps its undistorted monomial, 0 ∈ u_i, as in
     all radial configurations).  Run j uses ``seeds[j]`` and ``primes[j % len(primes)]``.
     Raises :class:`MethodError` if two runs give different raw counts or δ does not divide

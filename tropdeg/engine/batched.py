@@ -1,4 +1,4 @@
-"""The fast engine: the face-by-face pivoting of :mod:`tropdeg.intersection`, batched.
+"""The fast engine: the face-by-face pivoting of :mod:`tropdeg.engine.problem`, batched.
 
 The walk is the same as in the exact engine — V(G) from the points of V(F) on the facets of G,
 then breadth-first along the edges of P_G = {A_G z ≥ ξ} that stay in relint G — but all faces
@@ -51,16 +51,24 @@ q, exactly, keeping λ an integer.  The rays are first made primitive modulo the
 level.  The edge back (column m) leaves G through F, so it is not walked.
 
 **Exactness.**  All of the above is integer arithmetic in int64, with every product bounded in
-advance (``_fits``; an overflow falls back to Python integers, and raises :class:`Unsupported`
-only if a *result* does not fit) and every division checked to leave no remainder.  Relint
-decisions are the exact signs of h·(numerator of Z').  Ratio tests compare the rationals
-S_j / −D[j, p] exactly.  An exact tie, a point on a wall, or a second zero slack raises
-:class:`NotGenericBatch`.  The determinants reported for the maximal cones are recomputed with
-flint in the fan's face basis (see :meth:`Engine.run`).
+advance (``_fits``; a product that could overflow is formed in 128 bits in C or in Python
+integers) and every division checked to leave no remainder.  Relint decisions are the exact
+signs of h·(numerator of Z').  Ratio tests compare the rationals S_j / −D[j, p] exactly.  An
+exact tie, a point on a wall, or a degenerate start vertex raises :class:`NotGenericBatch`.
+The determinants reported for the maximal cones are recomputed with flint in the fan's face
+basis (see :meth:`Engine.run`).
+
+**Errors.**  A correct input whose state does not fit in int64 (ξ or an exponent of 2^31 or
+more, a *result* of 2^62 or more) raises :class:`~tropdeg.errors.CapacityLimit`, with the
+reason: the only failure after which the driver may count with the rational engine.  Anything
+the theory above excludes (a remainder, a pivot on a row that does not block, a vertex with a
+second tight row, a walk that leaves its face, a line meeting the boundary of a cone three
+times, a start vertex that does not verify) is a bug: :class:`~tropdeg.errors.InternalError`,
+never caught.
 
 **Two implementations of the inner loops.**  The ratio tests, the entering walks, the
 rank-one updates and the (face, T) bookkeeping run in C (``tropdeg/_kernels.c`` via
-:mod:`tropdeg.native`) when it is built: one pass each, ratios compared by cross-multiplication
+:mod:`tropdeg.engine.native`) when it is built: one pass each, ratios compared by cross-multiplication
 in 128 bits, divisions by the inverse of the odd part modulo 2^64 checked by multiplying back,
 every result checked to fit, keys in hash sets.  Otherwise numpy runs the same steps, with
 the keys sorted: floating point proposes a ratio-test minimum, certified when the runner-up is
@@ -93,9 +101,10 @@ from typing import Any
 
 import numpy as np
 
-from tropdeg import native
-from tropdeg.config import Configuration
-from tropdeg.fan import Fan, LevelArrays
+from tropdeg.engine import native
+from tropdeg.errors import CapacityLimit, InternalError
+from tropdeg.models.config import Configuration
+from tropdeg.tropical.fan import Fan, LevelArrays
 
 Int = np.int64
 # ξ must stay below this so that slacks c·(Φ(v) − ξ) fit comfortably in int64.
@@ -106,10 +115,6 @@ MARGIN = 1e-9
 LIMIT = 2**62
 # Items processed per numpy pass (keeps the (items, 1+m, R+n) stacks in cache).
 CHUNK = 2048
-
-
-class Unsupported(Exception):
-    """The int64 fast path cannot certify this computation; use the exact engine."""
 
 
 class NotGenericBatch(Exception):
@@ -129,7 +134,7 @@ def _exact_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _to_int64(a: np.ndarray) -> np.ndarray:
     """An object array of Python integers as int64, refused if it does not fit."""
     if a.size and int(np.abs(a).max()) >= LIMIT:
-        raise Unsupported("an int64 result overflows")
+        raise CapacityLimit("an int64 result overflows")
     return a.astype(Int)
 
 
@@ -137,7 +142,7 @@ def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Exact int64 batched product.
 
     |Σ_k a_ik b_kj| ≤ K · max|a| · max|b|; when that could exceed 2^62 the product is taken
-    in Python integers, and refused (Unsupported) if the result does not fit in int64.
+    in Python integers, and refused (CapacityLimit) if the result does not fit in int64.
     """
     if a.shape[-1] * _bound(a) * _bound(b) < LIMIT:
         return np.matmul(a, b)
@@ -160,7 +165,7 @@ def _exact_divide(num: np.ndarray, div: np.ndarray) -> np.ndarray:
 
     Floating point proposes the quotient; it is accepted only if q·div = num exactly in int64
     (|q·div| ≈ |num| < 2^62 cannot overflow), else recomputed by integer division and checked
-    again.  A remainder means the state was not what the theory says: Unsupported.
+    again.  A remainder means the state was not what the theory says: InternalError.
     """
     d = div.reshape(-1, *([1] * (num.ndim - 1)))
     proposal = num * (1.0 / d)
@@ -169,7 +174,7 @@ def _exact_divide(num: np.ndarray, div: np.ndarray) -> np.ndarray:
         return q
     q = num // d
     if not np.array_equal(q * d, num):
-        raise Unsupported("internal: an exact division leaves a remainder")
+        raise InternalError("batched engine: an exact division leaves a remainder")
     return q
 
 
@@ -179,15 +184,15 @@ def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
 
 
 def _kernel(call: Callable[..., Any], *args: Any) -> Any:
-    """A call of a C kernel (:mod:`tropdeg.native`), its refusals as the engine's exceptions."""
+    """A call of a C kernel (:mod:`tropdeg.engine.native`), its refusals as the engine's exceptions."""
     try:
         return call(native.library(), *args)
     except native.KernelError as exc:
         if exc.code == native.TIE:
             raise NotGenericBatch("tie in a ratio test") from None
         if exc.code == native.REMAINDER:
-            raise Unsupported("internal: an exact division leaves a remainder") from None
-        raise Unsupported("an int64 result overflows") from None
+            raise InternalError("batched engine: an exact division leaves a remainder") from None
+        raise CapacityLimit("an int64 result overflows") from None
 
 
 @dataclass
@@ -349,9 +354,9 @@ class Engine:
 
     def __init__(self, fan: Fan, config: Configuration, xi: Sequence[int]) -> None:
         if max(xi) >= XI_BOUND or min(xi) < 0:
-            raise Unsupported("ξ out of range for the int64 engine")
+            raise CapacityLimit("ξ out of range for the int64 engine")
         if any(abs(x) >= XI_BOUND for a in config.exponents for x in a):
-            raise Unsupported("exponents out of range for the int64 engine")
+            raise CapacityLimit("exponents out of range for the int64 engine")
         self.rows = config.N + 1
         self.r = config.r
         self.n = fan.ambient_dim
@@ -363,7 +368,7 @@ class Engine:
         lattice = fan.face_lattice()
         self.arrays = lattice.arrays
         # the levels depend on the fan only: computed once per face lattice
-        cached: tuple[Any, np.ndarray, list[_Level]] | None = fan._cache.get("batched levels")
+        cached: tuple[Any, np.ndarray, list[_Level]] | None = fan.memo.batched_levels
         if cached is None or cached[0] is not lattice:
             lin_basis, prim = _primitive_modulo_lineality(self.lineality, self.all_rays)
             levels = [
@@ -371,7 +376,7 @@ class Engine:
                 for lvl, below in zip(self.arrays[1:], self.arrays[:-1], strict=True)
             ]
             cached = (lattice, lin_basis, levels)
-            fan._cache["batched levels"] = cached
+            fan.memo.batched_levels = cached
         _, self.lin_basis, self.levels = cached
         # Where the state keeps w: if every coordinate i has the exponent 0 in its set, the row
         # (i, 0) reads Φ(w, s) = w_i, so rows ``w_rows`` of the state already hold c·(w − ξ_(i,0))
@@ -412,7 +417,7 @@ class Engine:
         sign = 1 if det > 0 else -1
         entries = [[sign * det * inv[i, k] for k in range(m)] for i in range(m)]
         if any(x.q != 1 for row in entries for x in row):
-            raise Unsupported("internal: an adjugate is not integral")
+            raise InternalError("batched engine: an adjugate is not integral")
         adj: Any = np.array([[int(x.p) for x in row] for row in entries], dtype=Int).astype(object)
         det = abs(det)
         rates = a @ adj  # (R, m)
@@ -423,11 +428,11 @@ class Engine:
         tied = np.zeros(self.rows, dtype=bool)
         tied[ties] = True
         if np.any(slack[tied] != 0) or np.any(rates[ties] != det * np.eye(m, dtype=object)):
-            raise Unsupported("the start vertex does not verify")
+            raise InternalError("batched engine: the start vertex does not verify")
         if np.any(slack[~tied] <= 0):
             if np.any(slack[~tied] == 0):
                 raise NotGenericBatch("degenerate vertex")
-            raise Unsupported("infeasible start vertex")
+            raise InternalError("batched engine: the start vertex is infeasible")
         top = np.concatenate([slack[:, None], rates], axis=1)
         if self.width > self.rows:
             top = np.concatenate([top, np.concatenate([w[:, None], w_dirs], axis=1)])
@@ -560,7 +565,7 @@ class Engine:
         u = state[idx, :, j]  # (k, 1+m): row j (a copy)
         a = -u[ar, p + 1]
         if np.any(a <= 0):
-            raise Unsupported("internal: a pivot on a non-blocking row")
+            raise InternalError("batched engine: a pivot on a non-blocking row")
         scale = points.scale[idx]
         u[ar, p + 1] -= scale
         small = _fits(
@@ -580,7 +585,7 @@ class Engine:
             d = scale.astype(object)[:, None, None]
             new = num // d
             if np.any(new * d != num):
-                raise Unsupported("internal: a rank-one update is not integral")
+                raise InternalError("batched engine: a rank-one update is not integral")
             out[...] = _to_int64(new)
         return a, (_bound(out[:, 0]), _bound(out[:, 1:]))
 
@@ -592,9 +597,9 @@ class Engine:
         """
         slack = state[:, 0, : self.rows]
         if np.any(slack < 0):
-            raise Unsupported("internal: an infeasible vertex")
+            raise InternalError("batched engine: an infeasible vertex")
         if np.any(np.count_nonzero(slack == 0, axis=1) != m):
-            raise Unsupported("internal: a vertex with a second new tight row")
+            raise InternalError("batched engine: a vertex with a second new tight row")
 
     # ------------------------------------------------------------------ levels
 
@@ -635,7 +640,7 @@ class Engine:
             m = a.shape[1]
             det = flint.fmpz_mat(m, m, [int(x) for x in a[list(tied)].ravel()]).det()
             if det == 0:
-                raise Unsupported("internal: a singular vertex")
+                raise InternalError("batched engine: a singular vertex")
             out.append((int(face), tied, abs(int(det))))
         return out
 
@@ -661,7 +666,7 @@ class Engine:
         pairs = pair_all[single]  # still sorted by point
         b_psi = points.scale_bound + m_f * points.dir_bound
         if not _fits((n, b_psi, lvl.rays_bound)):
-            raise Unsupported("entering directions could overflow")
+            raise CapacityLimit("entering directions could overflow")
         b_delta = n * b_psi * lvl.rays_bound
         b_big = points.bound
         lib = native.library()
@@ -682,7 +687,7 @@ class Engine:
         if delta is None:
             row, delta = self._walks_c(lvl, points, pt, pair, full=True)
             if not np.array_equal(row, j):
-                raise Unsupported("internal: a walk changed its blocking row")
+                raise InternalError("batched engine: a walk changed its blocking row")
         else:
             delta = delta[fresh]
         # Every walk left after the through-edges ends in relint G (module docstring); the
@@ -698,7 +703,7 @@ class Engine:
             (b_delta, max(b_big, b_z)),
         )
         if not np.all(inside):
-            raise Unsupported("internal: an entering walk left its face")
+            raise InternalError("batched engine: an entering walk left its face")
         # the step into G: [M_F | δ] pivoted on (row j, column m_F + 1), divided by c_F·q
         index_bound = int(lvl.cof_index.max()) if len(lvl.cof_index) else 1
         if not _fits(
@@ -707,7 +712,7 @@ class Engine:
             (points.scale_bound, b_delta),
             (points.scale_bound, index_bound),
         ):
-            raise Unsupported("an entering step could overflow")
+            raise CapacityLimit("an entering step could overflow")
         index = lvl.cof_index[pair]
         scale = points.scale[pt]
         a = -delta[np.arange(len(g)), j]
@@ -866,19 +871,19 @@ def _unique_mask(keys: np.ndarray) -> np.ndarray:
     if keys.ndim == 2:
         _, inverse, multiplicity = np.unique(keys, return_inverse=True, return_counts=True, axis=0)
         if np.any(multiplicity > 2):
-            raise Unsupported("internal: a line meets the boundary of a cone three times")
+            raise InternalError("batched engine: a line meets the boundary of a cone three times")
         return np.asarray(multiplicity[inverse.reshape(-1)] == 1)
     lib = native.library()
     if lib is not None:
         counts = _kernel(native.key_counts, keys)
         if len(keys) and int(counts.max()) > 2:
-            raise Unsupported("internal: a line meets the boundary of a cone three times")
+            raise InternalError("batched engine: a line meets the boundary of a cone three times")
         return np.asarray(counts == 1)
     order = np.argsort(keys)
     ordered = keys[order]
     same = ordered[1:] == ordered[:-1]  # same[i]: positions i and i + 1 agree
     if np.any(same[1:] & same[:-1]):
-        raise Unsupported("internal: a line meets the boundary of a cone three times")
+        raise InternalError("batched engine: a line meets the boundary of a cone three times")
     repeated = np.zeros(len(keys), dtype=bool)
     repeated[1:] |= same
     repeated[:-1] |= same
@@ -895,7 +900,7 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
     h = np.where(valid_rays[:, None, :], h, 0)
     valid = lvl.facets >= 0
     if np.any(h < 0) or np.any(valid & ~np.any(h > 0, axis=2)):
-        raise Unsupported("a facet normal is not positive on its face")
+        raise InternalError("batched engine: a facet normal is not positive on its face")
     best = np.argmin(np.where(h > 0, h, np.iinfo(Int).max), axis=2)  # (F, f_max)
     h_best = np.take_along_axis(h, best[:, :, None], axis=2)[:, :, 0]
     content = np.maximum(np.gcd.reduce(h, axis=2), 1)
@@ -939,18 +944,18 @@ def _primitive_modulo_lineality(
     h = np.array(flint.fmpz_mat([[int(x) for x in row] for row in aug]).hnf().tolist())
     h = h.astype(object)
     if q and not np.array_equal(h[:q, :q], np.eye(q, dtype=object)):
-        raise Unsupported("internal: the lineality quotient has no integral section")
+        raise InternalError("batched engine: the lineality quotient has no integral section")
     e = h[:q, q:].T.astype(Int)  # (n, n − ℓ)
     lin = h[q:, q:].astype(Int)  # (ℓ, n)
     if not (np.array_equal(k @ e, np.eye(q, dtype=Int)) and not np.any(k @ lin.T)):
-        raise Unsupported("internal: the lineality quotient does not verify")
+        raise InternalError("batched engine: the lineality quotient does not verify")
     if not len(rays):
         return lin, rays
     x = rays @ k.T  # (rays, n − ℓ)
     t = np.gcd.reduce(x, axis=1)
     if np.any(t <= 0):
-        raise Unsupported("internal: a ray lies in the lineality space")
+        raise InternalError("batched engine: a ray lies in the lineality space")
     prim = (x // t[:, None]) @ e.T
     if np.any((prim @ k.T) * t[:, None] != x):
-        raise Unsupported("internal: a primitive ray does not verify")
+        raise InternalError("batched engine: a primitive ray does not verify")
     return lin, prim

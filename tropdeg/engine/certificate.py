@@ -5,7 +5,7 @@ translate ξ, every term (σ, T, m_σ, |det A_σ[T]|) of
 
     δ · deg X_[u] = Σ_{(σ, T)} m_σ · |det A_σ[T]|,     A_σ = Φ·(B_σ ⊕ I_r),
 
-(:mod:`tropdeg.intersection`, min convention) together with everything needed to recompute
+(:mod:`tropdeg.engine.problem`, min convention) together with everything needed to recompute
 each term from the file alone: the rows of A (a coordinate x_i and an exponent a ∈ u_i, so
 that row (i, a) of Φ(w, s) is w_i + ⟨a, s⟩), and for every cone that occurs its rays, the
 lineality space and the lattice basis B_σ of span(σ) ∩ Z^n used for the determinant.
@@ -22,8 +22,8 @@ or the user cache), each cone is compared with the maximal cone of trop(X) of it
 rays, its multiplicity and the lineality space (:func:`cached_fan`).
 
 What the check cannot see: that no term is missing (that is the engine's completeness, the
-argument of :mod:`tropdeg.intersection` and the agreement with Macaulay2 and the Chow
-route in the tests), and δ (:mod:`tropdeg.torus`); without a cached fan, also that the cones
+argument of :mod:`tropdeg.engine.problem` and the agreement with Macaulay2 and the Chow
+route in the tests), and δ (:mod:`tropdeg.models.torus`); without a cached fan, also that the cones
 and multiplicities are those of trop(X).
 """
 
@@ -35,25 +35,32 @@ from typing import TYPE_CHECKING, Any
 from tropdeg.errors import CertificateError, ToolError
 
 if TYPE_CHECKING:
-    from tropdeg.degree import DegreeResult
-    from tropdeg.fan import Fan
+    from collections.abc import Mapping, Sequence
+
+    from tropdeg.engine.problem import IntersectionCount
+    from tropdeg.models.config import Configuration
+    from tropdeg.tropical.fan import Fan
+    from tropdeg.tropical.variety import TropicalVariety
 
 FORMAT = "tropdeg-certificate"
 
 
-def document(result: DegreeResult) -> dict[str, Any]:
-    """The certificate of a tropical result: its terms and the data to recompute them."""
-    if not result.counts or result.variety is None or result.config is None:
-        raise CertificateError(
-            f"a {result.method} result has no stable-intersection terms to certify; "
-            "use the tropical method"
-        )
-    fan, cfg = result.variety.fan, result.config
-    used = sorted({t.cone for c in result.counts for t in c.terms})
+def document(
+    summary: Mapping[str, Any],
+    variety: TropicalVariety,
+    cfg: Configuration,
+    counts: Sequence[IntersectionCount],
+) -> dict[str, Any]:
+    """The certificate of a tropical count: its terms and the data to recompute them.
+
+    ``summary`` is the result's own JSON (degree, δ, raw count, ...), copied to the top level.
+    """
+    fan = variety.fan
+    used = sorted({t.cone for c in counts for t in c.terms})
     names = cfg.distorted_names()
     return {
         "format": FORMAT,
-        **result.to_json(),
+        **summary,
         "convention": "min",
         "formula": (
             "raw_count = sum over terms of multiplicity * |det A[T]|, A = Phi (B + I_r) with "
@@ -62,7 +69,7 @@ def document(result: DegreeResult) -> dict[str, Any]:
         "genericity": (
             "every decision of the run was a strict sign of a linear form in xi, so the "
             "count is the one for the generic perturbation xi + (e, e^2, ...) "
-            "(tropdeg.intersection)"
+            "(tropdeg.engine.problem)"
         ),
         "configuration": cfg.to_json(),
         "rows": [
@@ -70,8 +77,8 @@ def document(result: DegreeResult) -> dict[str, Any]:
             for name, i, a in zip(names, cfg.coordinate_index, cfg.exponents, strict=True)
         ],
         "fan": {
-            "model": result.variety.model.name,
-            "ideal_hash": result.variety.model.ideal_hash(),
+            "model": variety.model.name,
+            "ideal_hash": variety.model.ideal_hash(),
             "coordinates": list(cfg.coordinates),
             "lineality": [list(v) for v in fan.lineality],
         },
@@ -98,7 +105,7 @@ def document(result: DegreeResult) -> dict[str, Any]:
                     for t in c.terms
                 ],
             }
-            for c in result.counts
+            for c in counts
         ],
     }
 
@@ -135,9 +142,9 @@ def check(data: Any, fan: Fan | None = None, fan_source: str = "") -> Verified:
 
 def cached_fan(data: Any) -> tuple[Fan, str] | None:
     """trop(X) for the certificate's model, if a cached fan has the ideal's hash: (fan, path)."""
-    from tropdeg import cache
-    from tropdeg.fan import Convention
-    from tropdeg.models import BUILTIN_NAMES, builtin_model
+    from tropdeg.models.model import BUILTIN_NAMES, builtin_model
+    from tropdeg.tropical import cache
+    from tropdeg.tropical.fan import Convention
 
     try:
         name, ideal_hash = str(data["fan"]["model"]), str(data["fan"]["ideal_hash"])
@@ -165,7 +172,7 @@ def _vectors(vs: Any, n: int, what: str) -> list[list[int]]:
 
 
 def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
-    from tropdeg.config import parse_configuration
+    from tropdeg.models.config import parse_configuration
 
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise CertificateError('not a tropdeg certificate (no "format": "tropdeg-certificate")')

@@ -1,4 +1,4 @@
-"""The C kernels of :mod:`tropdeg.batched` (``tropdeg/_kernels.c``), loaded with ctypes.
+"""The C kernels of :mod:`tropdeg.engine.batched` (``tropdeg/_kernels.c``), loaded with ctypes.
 
 They are built when tropdeg is installed with a C compiler (``setup.py``; optional).  Without
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact

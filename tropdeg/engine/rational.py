@@ -1,292 +1,50 @@
-"""Stable intersection of trop(X) + rowspace(ũ) with a generic translate of the linear space L.
+"""The exact rational engine: V(G) for every face G of trop(X), by dimension, in python-flint
+rationals (the reference of :mod:`tropdeg.engine.batched`, and its fallback at a capacity limit).
 
-Everything here is in the **min** convention.  By Theorem 4.4 of the paper,
-
-    trop(X_[u]) = trop(X) + rowspace(ũ) = Φ_*(trop(X) × R^r),   Φ(w, s)_{(i,a)} = w_i + ⟨a, s⟩,
-
-and δ·deg X_[u] is the number of points, with multiplicity, of Φ_*(trop(X) × R^r) ∩ (ξ + L) for
-generic ξ, where L ⊂ R^{N+1} is the standard tropical linear space of codimension k = dim X_[u]:
-the points whose minimum coordinate is attained at least k + 1 times [Maclagan–Sturmfels,
-Cor. 3.6.16], and δ is the degree of X × (C*)^r → X_[u] (:mod:`tropdeg.torus`).
-
-**The points.**  For a cone G of trop(X), put A_G = Φ·(B_G ⊕ I_r) for a basis B_G of span(G),
-and P_G = {z : A_G z ≥ ξ}, a pointed polyhedron (Φ is injective on span(G) × R^r) which is
-simple for generic ξ.  The points of Φ(relint σ × R^r) ∩ (ξ + L) are the vertices of P_σ in
-relint σ: the tie set T of k + 1 rows on which A_σ z − ξ attains its minimum 0.  Each such
-(σ, T) contributes m_σ·|det A_σ[T]| for a lattice basis B_σ of span(σ) ∩ Z^n (the
-pushforward weight times the lattice index of the transversal intersection).
-
-**Finding them without enumerating subsets.**  Let V(G) be the vertices of P_G in relint G.
-An edge of P_σ that leaves relint σ crosses the boundary in the relative interior of a facet
-F (generic ξ avoids the codimension-two faces), and the crossing point is an element of V(F);
-conversely every element of V(F) lies on such an edge.  Every connected component of the graph
-of vertices in relint σ is joined to the boundary by an edge, because the graph of the pointed
-polyhedron P_σ ∩ σ is connected and always has vertices over the lineality space.  Hence V(σ)
-is found by walking from each point of V(F), for each facet F, along its edge into σ, and
-continuing breadth-first along the edges that stay in σ.  Doing this by dimension, from the
-lineality space (where V is every vertex of P) up to the maximal cones, visits each point of
-each V(G) once per coface instead of re-walking the boundary of every cone.
-
-All arithmetic is exact (python-flint rationals).  A tie in a ratio test, or a point on a wall,
-means that ξ is not generic: :class:`NotGeneric` is raised and the caller draws another ξ.
-
-**One translate suffices (a lexicographic perturbation).**  Both engines decide only signs of
-linear forms in ξ whose coefficients depend on the combinatorial state alone: the slacks
-c·(Φ(v) − ξ)_j and the coordinates c·w(v) of a vertex v with tie set T are linear in ξ (v solves
-A_T z = ξ_T), a ratio comparison S_j/a_j < S_j'/a_j' is sign(S_j·a_j' − S_j'·a_j) with rates a
-that do not depend on ξ, and a relint test is the sign of h·w(v).  (The descent to the first
-vertex starts at t·1 with t = max ξ + 1, which is linear in ξ where the maximum is attained;
-that choice only places the start, whose vertex is then verified exactly.)  Every such sign is
-computed exactly, and a zero raises NotGeneric.  (Slacks need no separate check: a walk keeps
-its tie rows tight, a strict ratio test makes exactly one new row tight, and the start has
-every other slack positive, so every vertex met has exactly |T| zero slacks; :mod:`tropdeg.batched`
-checks it as an internal error.)  Let ξ(ε) = ξ + (ε, ε², …, ε^{N+1}).  A run that finishes has
-made finitely many decisions, all strict, so for every small ε > 0 the run for ξ(ε) makes the
-same decisions and returns the same terms (the determinants do not depend on ξ).  The
-translates that are not generic — for the stable intersection, and for what the walk assumes:
-every P_G simple, edges crossing the boundary of a cone in the relative interior of a facet —
-lie in a finite union of hyperplanes α·ξ = β, and α·ξ(ε) − β is a nonzero polynomial in ε for
-α ≠ 0, so ξ(ε) is generic for every small ε > 0.  Hence the terms of a finished run are the
-stable intersection for a generic translate: one ξ is a proof, and a second ξ is an
-independent check of the implementation, not of genericity.
+The mathematics — the points, the walk without enumerating subsets, and why one translate
+suffices — is in :mod:`tropdeg.engine.problem`.  Every ratio test and relint test is exact; a
+tie raises :class:`~tropdeg.engine.problem.NotGeneric`.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import flint
 
-from tropdeg import lattice, native
-from tropdeg.config import Configuration
-from tropdeg.errors import DimensionError, FanError
-from tropdeg.fan import Convention, Face, Fan, _independent_rays
-from tropdeg.lattice import IntMatrix
-
-
-class NotGeneric(Exception):
-    """The translate ξ is not generic for this fan and configuration (a tie occurred)."""
-
-
-@dataclass(frozen=True)
-class Term:
-    """One point of trop(X_[u]) ∩ (ξ + L): the maximal cone σ, the tie set T, its weight."""
-
-    cone: int
-    rows: tuple[int, ...]
-    multiplicity: int
-    det: int
-
-    @property
-    def weight(self) -> int:
-        return self.multiplicity * self.det
-
-
-@dataclass(frozen=True)
-class IntersectionCount:
-    """The stable intersection number Σ m_σ |det A_σ[T]| for one generic ξ, with its terms."""
-
-    xi: tuple[int, ...]
-    terms: tuple[Term, ...]
-    # which engine found the terms: "batched (C kernels)", "batched (numpy …)" or "rational"
-    engine: str = field(default="rational", compare=False)
-
-    @property
-    def total(self) -> int:
-        return sum(t.weight for t in self.terms)
-
-
-# A point of some V(G): its tie set T and its coordinates (w, s) ∈ Q^{n+1+r} as a column.
-_Point = tuple[tuple[int, ...], flint.fmpq_mat]
-
-
-class _Problem:
-    """The data shared by all faces: the matrix of Φ and the translate ξ."""
-
-    def __init__(self, fan: Fan, config: Configuration, xi: Sequence[int]) -> None:
-        self.fan = fan
-        self.n1 = fan.ambient_dim
-        self.r = config.r
-        self.rows = config.N + 1
-        phi = []
-        for i, a in zip(config.coordinate_index, config.exponents, strict=True):
-            phi.append([int(c == i) for c in range(self.n1)] + list(a))
-        self.phi_rows = phi
-        self.phi = flint.fmpq_mat(self.rows, self.n1 + self.r, [x for row in phi for x in row])
-        self.xi = [flint.fmpq(int(x)) for x in xi]
-
-    def embedding(self, face: Face) -> flint.fmpq_mat:
-        """The (n+1+r) × (dim G + r) matrix B_G^T ⊕ I_r from z-coordinates to (w, s)."""
-        basis = _face_basis(self.fan, face.rays)
-        g, n1, r = len(basis), self.n1, self.r
-        entries = []
-        for row in range(n1 + r):
-            for col in range(g + r):
-                if row < n1 and col < g:
-                    entries.append(basis[col][row])
-                elif row >= n1 and col >= g:
-                    entries.append(int(row - n1 == col - g))
-                else:
-                    entries.append(0)
-        return flint.fmpq_mat(n1 + r, g + r, entries)
-
-    def slacks(self, point: flint.fmpq_mat) -> list[flint.fmpq]:
-        values = self.phi * point
-        return [values[j, 0] - self.xi[j] for j in range(self.rows)]
-
-    def in_relint(self, face: Face, point: flint.fmpq_mat) -> bool:
-        """Whether the w-part of the point lies in relint G (strictly inside every facet)."""
-        for h in face.normals:
-            val = sum((point[i, 0] * h[i] for i in range(self.n1) if h[i]), flint.fmpq(0))
-            if val == 0:
-                raise NotGeneric("a point lies on a wall of the fan")
-            if val < 0:
-                return False
-        return True
-
-    def walk(
-        self,
-        point: flint.fmpq_mat,
-        slack: list[flint.fmpq],
-        tied: set[int],
-        direction: flint.fmpq_mat,
-    ) -> tuple[int, flint.fmpq_mat] | None:
-        """Move from ``point`` along ``direction`` to the first new tight row (None: a ray)."""
-        rates = self.phi * direction
-        best: flint.fmpq | None = None
-        best_j, tie = -1, False
-        for j in range(self.rows):
-            if j in tied:
-                continue
-            rate = rates[j, 0]
-            if rate < 0:
-                t = slack[j] / (-rate)
-                if best is None or t < best:
-                    best, best_j, tie = t, j, False
-                elif t == best:
-                    tie = True
-        if tie:  # a tie at the minimum (one above it does not matter)
-            raise NotGeneric("tie in a ratio test")
-        if best is None:
-            return None
-        return best_j, point + direction * best
-
-
-def _face_basis(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
-    """:func:`_independent_generators`, memoised on the fan (it depends only on the face)."""
-    key = ("face basis", rays)
-    if key not in fan._cache:
-        fan._cache[key] = _independent_generators(fan, rays)
-    basis: IntMatrix = fan._cache[key]
-    return basis
-
-
-def _independent_generators(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
-    """Lineality basis plus a maximal independent subset of the rays: a basis of span(G)."""
-    return tuple(fan.lineality) + tuple(fan.rays[i] for i in _independent_rays(fan, rays))
-
-
-ENGINES = ("batched", "rational")
+from tropdeg.engine.problem import (
+    IntersectionCount,
+    NotGeneric,
+    Point,
+    Problem,
+    dimension_error,
+    first_vertex,
+    nullspace_vector,
+    some_cone_injective,
+    submatrix,
+    terms_of,
+)
+from tropdeg.models.config import Configuration
+from tropdeg.tropical.fan import Face, Fan
 
 
 def count(
     fan: Fan,
     config: Configuration,
     xi: Sequence[int],
-    progress: Callable[[int, int], None] | None = None,
-    engine: str = "batched",
-) -> IntersectionCount:
-    """Σ over (σ, T) of m_σ·|det A_σ[T]| for the translate ξ (min convention).
-
-    ``engine="batched"`` (:mod:`tropdeg.batched`: verified int64 arithmetic in numpy) falls
-    back to ``"rational"`` (python-flint rationals, this module) whenever it cannot certify a
-    step.  Raises NotGeneric if ξ is not generic enough (the caller should draw another), and
-    DimensionError if Φ is not injective on span(σ) × R^r for every maximal cone σ.
-    """
-    if fan.convention is not Convention.MIN:
-        raise FanError("internal: stable intersection needs a fan in the min convention")
-    if fan.ambient_dim != config.n_coordinates:
-        raise FanError(
-            f"the fan lives in R^{fan.ambient_dim} but the configuration has "
-            f"{config.n_coordinates} coordinates"
-        )
-    if len(xi) != config.N + 1:
-        raise ValueError("xi must have one entry per distorted coordinate")
-    if engine == "batched":
-        from tropdeg import batched
-
-        try:
-            return _count_batched(fan, config, xi, progress)
-        except batched.NotGenericBatch as exc:
-            raise NotGeneric(str(exc)) from None
-        except batched.Unsupported:
-            pass
-    elif engine != "rational":
-        raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")
-    return _count_rational(fan, config, xi, progress)
-
-
-def _count_batched(
-    fan: Fan,
-    config: Configuration,
-    xi: Sequence[int],
     progress: Callable[[int, int], None] | None,
 ) -> IntersectionCount:
-    from tropdeg import batched
-
-    engine = batched.Engine(fan, config, xi)
-    problem = _Problem(fan, config, xi)
-    bottom = fan.face_lattice().face(0, 0)
-    emb = problem.embedding(bottom)
-    start, _ = _first_vertex(problem, problem.phi * emb, emb)
-    found = engine.run(start, progress)
-    if not found and not _some_cone_injective(problem, fan.face_lattice().levels[-1]):
-        raise _dimension_error(config)
-    return _terms(fan, xi, found, f"batched ({native.status()})")
-
-
-def _terms(
-    fan: Fan,
-    xi: Sequence[int],
-    found: Sequence[tuple[int, tuple[int, ...], int]],
-    engine: str,
-) -> IntersectionCount:
-    """The terms m_σ·|det A_σ[T]| from (cone, T, |det| in the face basis of σ).
-
-    The face basis spans a sublattice of span(σ) ∩ Z^n of some index q, and the determinant
-    in a lattice basis is |det| / q.
-    """
-    terms = []
-    index: dict[int, int] = {}
-    for idx, tied, det in sorted(found):
-        if idx not in index:
-            index[idx] = lattice.lattice_index(
-                _face_basis(fan, fan.maximal_cones[idx]), fan.ambient_dim
-            )
-        if det % index[idx]:
-            raise FanError("internal: determinant is not divisible by the lattice index")
-        terms.append(Term(idx, tied, fan.multiplicities[idx], det // index[idx]))
-    return IntersectionCount(tuple(int(x) for x in xi), tuple(terms), engine)
-
-
-def _count_rational(
-    fan: Fan,
-    config: Configuration,
-    xi: Sequence[int],
-    progress: Callable[[int, int], None] | None,
-) -> IntersectionCount:
-    problem = _Problem(fan, config, xi)
+    problem = Problem(fan, config, xi)
     levels = fan.face_lattice().levels
     total_faces = sum(len(lvl) for lvl in levels)
     done = 0
-    below: list[list[_Point]] = []
+    below: list[list[Point]] = []
     injective_top = 0
     for j, level in enumerate(levels):
-        current: list[list[_Point]] = []
+        current: list[list[Point]] = []
         for face in level:
-            points: list[_Point] = []
+            points: list[Point] = []
             if j == 0 or any(below[f] for f in face.facets):
                 emb = problem.embedding(face)
                 a_face = problem.phi * emb
@@ -300,37 +58,28 @@ def _count_rational(
             if progress is not None:
                 progress(done, total_faces)
         below = current
-    if injective_top == 0 and not _some_cone_injective(problem, levels[-1]):
-        raise _dimension_error(config)
+    if injective_top == 0 and not some_cone_injective(problem, levels[-1]):
+        raise dimension_error(config)
     found: list[tuple[int, tuple[int, ...], int]] = []
     for idx, points in enumerate(below):
         if points:
             a_face = problem.phi * problem.embedding(levels[-1][idx])
             found.extend(
-                (idx, tied, abs(int(_submatrix(a_face, tied).det()))) for tied, _ in points
+                (idx, tied, abs(int(submatrix(a_face, tied).det()))) for tied, _ in points
             )
-    return _terms(fan, xi, found, "rational")
-
-
-def _dimension_error(config: Configuration) -> DimensionError:
-    return DimensionError(
-        "dim X_[u] is smaller than dim X + r: Φ(w, s)_(i,a) = w_i + <a, s> is not "
-        f"injective on span(σ) × R^{config.r} for any maximal cone σ of trop(X); "
-        "remove dependent parameters or distort more coordinates"
-    )
-
+    return terms_of(fan, xi, found, "rational")
 
 def _face_points(
-    problem: _Problem,
+    problem: Problem,
     face: Face,
     a_face: flint.fmpq_mat,
     emb: flint.fmpq_mat,
-    below: list[list[_Point]],
+    below: list[list[Point]],
     whole: bool,
-) -> list[_Point]:
+) -> list[Point]:
     """V(G): from a vertex of P (lineality face) or from the points of V(F) on the facets."""
     if whole:
-        entering = [_first_vertex(problem, a_face, emb)]
+        entering = [first_vertex(problem, a_face, emb)]
     else:
         entering = []
         for facet, normal in zip(face.facets, face.normals, strict=True):
@@ -340,30 +89,16 @@ def _face_points(
                     entering.append(step)
     return _vertices_in_relint(problem, face, a_face, emb, entering, whole)
 
-
-def _some_cone_injective(problem: _Problem, top: Sequence[Face]) -> bool:
-    for face in top:
-        emb = problem.embedding(face)
-        if (problem.phi * emb).rank() == emb.ncols():
-            return True
-    return False
-
-
-def _submatrix(a: flint.fmpq_mat, rows: Sequence[int]) -> flint.fmpq_mat:
-    cols = a.ncols()
-    return flint.fmpq_mat(len(rows), cols, [a[j, c] for j in rows for c in range(cols)])
-
-
 def _enter(
-    problem: _Problem,
+    problem: Problem,
     a_face: flint.fmpq_mat,
     emb: flint.fmpq_mat,
     tied: tuple[int, ...],
     point: flint.fmpq_mat,
     normal: Sequence[int],
-) -> _Point | None:
+) -> Point | None:
     """From a point of V(F) on the facet F, follow the edge of P_G into G to its first vertex."""
-    direction = emb * _nullspace_vector(_submatrix(a_face, tied))
+    direction = emb * nullspace_vector(submatrix(a_face, tied))
     into = sum((direction[i, 0] * normal[i] for i in range(problem.n1) if normal[i]), flint.fmpq(0))
     if into == 0:
         raise NotGeneric("an edge runs inside a wall")
@@ -375,35 +110,24 @@ def _enter(
     j, vertex = step
     return tuple(sorted((*tied, j))), vertex
 
-
-def _nullspace_vector(m: flint.fmpq_mat) -> flint.fmpq_mat:
-    """A nonzero vector of the null space of an integer matrix m (the first basis vector)."""
-    cols = m.ncols()
-    ints = flint.fmpz_mat(m.nrows(), cols, [int(x) for x in m.entries()])
-    basis, nullity = ints.nullspace()
-    if nullity == 0:
-        raise NotGeneric("the tight rows leave no direction to move")
-    return flint.fmpq_mat(cols, 1, [basis[c, 0] for c in range(cols)])
-
-
 def _vertices_in_relint(
-    problem: _Problem,
+    problem: Problem,
     face: Face,
     a_face: flint.fmpq_mat,
     emb: flint.fmpq_mat,
-    entering: list[_Point],
+    entering: list[Point],
     whole: bool,
-) -> list[_Point]:
+) -> list[Point]:
     """Breadth-first search over the vertices of P_G in relint G, from the given vertices."""
     seen: dict[tuple[int, ...], flint.fmpq_mat] = {}
-    queue: deque[_Point] = deque()
+    queue: deque[Point] = deque()
     for tied, vertex in entering:
         if tied not in seen and (whole or problem.in_relint(face, vertex)):
             seen[tied] = vertex
             queue.append((tied, vertex))
     while queue:
         tied, vertex = queue.popleft()
-        square = _submatrix(a_face, tied)
+        square = submatrix(a_face, tied)
         if square.det() == 0:
             raise NotGeneric("a singular tie set")
         directions = emb * square.inv()  # column p leaves the tie tied[p]
@@ -424,31 +148,3 @@ def _vertices_in_relint(
                 seen[key] = nxt
                 queue.append((key, nxt))
     return list(seen.items())
-
-
-def _first_vertex(problem: _Problem, a_face: flint.fmpq_mat, emb: flint.fmpq_mat) -> _Point:
-    """A vertex of P_G for the lineality face, by descent from a feasible point.
-
-    Start at w = t·(1, ..., 1), s = 0 with t > max ξ (so A z ≥ ξ), and repeatedly move in the
-    null space of the tight rows until dim + r independent rows are tight.
-    """
-    n1, r = problem.n1, problem.r
-    top = max(problem.xi) + 1
-    point = flint.fmpq_mat(n1 + r, 1, [top] * n1 + [0] * r)
-    cols = emb.ncols()
-    tied: list[int] = []
-    while len(tied) < cols:
-        if tied:
-            z = _nullspace_vector(_submatrix(a_face, tied))
-        else:
-            z = flint.fmpq_mat(cols, 1, [int(c == 0) for c in range(cols)])
-        direction = emb * z
-        rates = problem.phi * direction
-        if not any(rates[j, 0] < 0 for j in range(problem.rows) if j not in tied):
-            direction = -direction
-        step = problem.walk(point, problem.slacks(point), set(tied), direction)
-        if step is None:
-            raise FanError("internal: the polyhedron P is not pointed")
-        j, point = step
-        tied.append(j)
-    return tuple(sorted(tied)), point

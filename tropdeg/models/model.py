@@ -261,7 +261,9 @@ def _model_from_dict(data: Any, where: str) -> Model:
 
 
 def _data(name: str) -> Any:
-    return json.loads((Path(__file__).parent / "data" / name).read_text(encoding="utf-8"))
+    return json.loads(
+        (Path(__file__).resolve().parent.parent / "data" / name).read_text(encoding="utf-8")
+    )
 
 
 def _stored(name: str, entry: dict[str, Any]) -> Model:

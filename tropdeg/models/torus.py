@@ -21,10 +21,10 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 from tropdeg import lattice
-from tropdeg.config import Configuration
 from tropdeg.errors import DimensionError
 from tropdeg.lattice import IntMatrix
-from tropdeg.models import Model
+from tropdeg.models.config import Configuration
+from tropdeg.models.model import Model
 
 
 def stabilizer_of_model(model: Model) -> IntMatrix:

@@ -32,8 +32,8 @@ from pathlib import Path
 from typing import Any
 
 from tropdeg.errors import CacheError, FanError
-from tropdeg.fan import FaceLattice, Fan
 from tropdeg.lattice import IntMatrix
+from tropdeg.tropical.fan import FaceLattice, Fan
 
 FORMAT = "tropdeg-fan"
 VERSION = 2
@@ -73,7 +73,7 @@ def write_fan(
 ) -> None:
     """Write a fan cache file atomically.  The fan is checked for balancing first.
 
-    ``stabilizer`` is the lattice M of the torus stabiliser of X (:mod:`tropdeg.torus`).
+    ``stabilizer`` is the lattice M of the torus stabiliser of X (:mod:`tropdeg.models.torus`).
     """
     fan.check_balanced()
     data = fan.to_dict()

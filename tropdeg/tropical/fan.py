@@ -6,7 +6,7 @@ maximal cones as sets of ray indices, and an integer multiplicity per maximal co
 [Maclagan–Sturmfels, Section 3.4].  A cone is ``lineality + cone(rays)``.
 
 Conventions are never guessed.  gfan works in the **max** convention; the stable intersection
-code in :mod:`tropdeg.intersection` works in the **min** convention, where
+code in :mod:`tropdeg.engine.problem` works in the **min** convention, where
 trop_min(X) = −trop_max(X).  :meth:`Fan.in_convention` converts once, at the boundary.
 
 Derived data (dimension, faces, f-vector, lattice bases, facet inequalities, balancing) is
@@ -45,6 +45,29 @@ class Convention(enum.Enum):
         return Convention.MAX if self is Convention.MIN else Convention.MIN
 
 
+Facets = tuple[tuple[tuple[int, ...], IntVector], ...]
+
+
+@dataclass
+class FanMemo:
+    """What a fan derives from its cones, computed once (not part of the fan's value).
+
+    The fan itself is frozen; its memo is filled on first use, each kind in its own field.
+    """
+
+    face_lattice: FaceLattice | None = None
+    # a basis of span(σ) ∩ Z^n, by maximal cone (Fan.lattice_basis)
+    lattice_bases: dict[int, IntMatrix] = field(default_factory=dict)
+    # the facets and inward normals of a cone, by its rays (Fan.facets_of)
+    facets: dict[tuple[int, ...], Facets] = field(default_factory=dict)
+    # lineality basis + independent rays of a face, by its rays (tropdeg.engine.problem)
+    face_bases: dict[tuple[int, ...], IntMatrix] = field(default_factory=dict)
+    # the batched engine's arrays of the face lattice (tropdeg.engine.batched)
+    batched_levels: Any = None
+    # deg X, by the stable intersection with r = 0 (tropdeg.degree.degree_of_x)
+    degree: int | None = None
+
+
 @dataclass(frozen=True)
 class Fan:
     """A pure weighted polyhedral fan in R^ambient_dim.
@@ -64,7 +87,7 @@ class Fan:
     maximal_cones: tuple[tuple[int, ...], ...]
     multiplicities: tuple[int, ...]
     convention: Convention
-    _cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+    memo: FanMemo = field(default_factory=lambda: FanMemo(), init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = self.ambient_dim
@@ -123,8 +146,8 @@ class Fan:
             multiplicities=self.multiplicities,
             convention=convention,
         )
-        if "lattice" in self._cache:  # same faces; inward normals change sign with the rays
-            other._cache["lattice"] = self._cache["lattice"].negated()
+        if self.memo.face_lattice is not None:  # same faces; inward normals change sign
+            other.memo.face_lattice = self.memo.face_lattice.negated()
         return other
 
     # ------------------------------------------------------------------ dimensions
@@ -142,8 +165,8 @@ class Fan:
         lattice (built, or read from a verified cache file) records it: its levels are the
         faces by dimension, from the lineality space up to the maximal cones.
         """
-        if "lattice" in self._cache:
-            return self.lineality_dim + len(self._cache["lattice"].arrays) - 1
+        if self.memo.face_lattice is not None:
+            return self.lineality_dim + len(self.memo.face_lattice.arrays) - 1
         dims = {self._span_dim(c) for c in self.maximal_cones}
         if len(dims) != 1:
             raise FanError(f"fan is not pure: maximal cones have dimensions {sorted(dims)}")
@@ -161,27 +184,22 @@ class Fan:
 
     def lattice_basis(self, cone_index: int) -> IntMatrix:
         """A basis of span(σ) ∩ Z^n for the maximal cone σ with the given index."""
-        key = ("basis", cone_index)
-        if key not in self._cache:
+        bases = self.memo.lattice_bases
+        if cone_index not in bases:
             gens = self.cone_generators(self.maximal_cones[cone_index])
-            self._cache[key] = lattice.saturation(gens, self.ambient_dim)
-        basis: IntMatrix = self._cache[key]
-        return basis
+            bases[cone_index] = lattice.saturation(gens, self.ambient_dim)
+        return bases[cone_index]
 
-    def facets_of(
-        self, ray_indices: tuple[int, ...]
-    ) -> tuple[tuple[tuple[int, ...], IntVector], ...]:
+    def facets_of(self, ray_indices: tuple[int, ...]) -> Facets:
         """The facets of a cone, each as (its rays, an inward integer normal).
 
         The normal h lies in the span of the cone, vanishes on the lineality space and on
         the facet, and satisfies h·r ≥ 0 on every ray r of the cone.  A point x of
         span(σ) lies in σ iff h·x ≥ 0 for every facet; in relint σ iff every h·x > 0.
         """
-        key = ("facets", ray_indices)
-        cached = self._cache.get(key)
+        cached = self.memo.facets.get(ray_indices)
         if cached is not None:
-            facets_cached: tuple[tuple[tuple[int, ...], IntVector], ...] = cached
-            return facets_cached
+            return cached
         n = self.ambient_dim
         span = lattice.saturation(self.cone_generators(ray_indices), n)
         k = len(span) - self.lineality_dim  # dimension modulo lineality
@@ -207,7 +225,7 @@ class Fan:
                 on_facet = tuple(i for i in ray_indices if values[i] == 0)
                 result.setdefault(on_facet, h)
         facets = tuple(sorted(result.items()))
-        self._cache[key] = facets
+        self.memo.facets[ray_indices] = facets
         return facets
 
     def f_vector(self) -> tuple[int, ...]:
@@ -220,10 +238,9 @@ class Fan:
 
     def face_lattice(self) -> FaceLattice:
         """All faces of the fan with their facets and inward facet normals (computed once)."""
-        if "lattice" not in self._cache:
-            self._cache["lattice"] = FaceLattice.of(self)
-        lat: FaceLattice = self._cache["lattice"]
-        return lat
+        if self.memo.face_lattice is None:
+            self.memo.face_lattice = FaceLattice.of(self)
+        return self.memo.face_lattice
 
     def set_face_lattice(self, lat: FaceLattice) -> None:
         """Install a face lattice read from a cache file (it is checked for consistency)."""
@@ -231,7 +248,7 @@ class Fan:
         cones = tuple(tuple(int(x) for x in row if x >= 0) for row in top.rays)
         if cones != self.maximal_cones:
             raise FanError("face lattice does not match the maximal cones of the fan")
-        self._cache["lattice"] = lat
+        self.memo.face_lattice = lat
 
     # ------------------------------------------------------------------ balancing
 

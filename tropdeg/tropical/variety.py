@@ -2,7 +2,7 @@
 
 A :class:`TropicalVariety` bundles what the degree engine needs about X: the model, its fan in
 the **min** convention (converted once, here, from gfan's max convention), the lattice of the
-torus stabiliser (for δ, :mod:`tropdeg.torus`) and the provenance of the cached fan.
+torus stabiliser (for δ, :mod:`tropdeg.models.torus`) and the provenance of the cached fan.
 
 * Built-in models F, E, G, Gp, Gpp read ``fans/<name>.json.gz`` (regenerate with
   ``scripts/compute_fans.py``).  P8 is the whole space.
@@ -20,12 +20,12 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from tropdeg import cache as fan_cache
 from tropdeg.errors import CacheError, ModelError
-from tropdeg.fan import Convention, Fan
 from tropdeg.lattice import IntMatrix
-from tropdeg.models import Model, builtin_model, is_builtin, load_model
-from tropdeg.torus import stabilizer_of_model
+from tropdeg.models.model import Model, builtin_model, is_builtin, load_model
+from tropdeg.models.torus import stabilizer_of_model
+from tropdeg.tropical import cache as fan_cache
+from tropdeg.tropical.fan import Convention, Fan
 
 Progress = Callable[[str], None]
 

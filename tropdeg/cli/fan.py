@@ -1,0 +1,66 @@
+"""The ``fan`` command: trop(X) and its provenance (Table 4).
+
+The library is imported inside the run functions, so that ``tropdeg --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from tropdeg.cli.common import CAMERA_MODELS_HELP, command, emit, say
+
+EPILOG_FAN = """examples:
+  tropdeg fan --model E
+  tropdeg fan --model Gp --json
+  tropdeg fan --ideal my_model.json         # computed with gfan on first use, then cached
+"""
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = command(
+        sub,
+        common,
+        "fan",
+        help="summary of the tropical variety trop(X)",
+        epilog=EPILOG_FAN,
+        description="Print Table 4's numbers (in R^n/R1) and the provenance of trop(X).",
+    )
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--model", help=CAMERA_MODELS_HELP)
+    group.add_argument("--ideal", metavar="FILE", type=Path, help="a user model's JSON file")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(run=cmd_fan)
+
+
+def cmd_fan(args: argparse.Namespace) -> int:
+    from tropdeg.tropical.variety import describe
+
+    spec = args.model if args.model is not None else args.ideal
+    variety = describe(spec, progress=say)
+    s = dict(variety.summary)
+    prov = variety.provenance
+    data = {"model": variety.model.name, "source": variety.source, **s, "provenance": prov}
+    mults = ", ".join(f"{k}: {v}" for k, v in s.get("multiplicities", {}).items())
+    pointed = s.get("dim", 0) - s.get("lineality_dim", 0)
+    lines = [
+        f"model          {variety.model.name}",
+        f"ambient        R^{s.get('ambient_dim')}" + (" / R1" if s.get("modulo_ones") else ""),
+        f"dimension      {s.get('dim')} (modulo lineality: {pointed})",
+        f"lineality      {s.get('lineality_dim')}",
+        f"f-vector       ({', '.join(map(str, s.get('f_vector', [])))})",
+        f"maximal cones  {s.get('n_maximal_cones')}",
+        f"multiplicities {mults}  (multiplicity: number of maximal cones)",
+        f"convention     {s.get('convention')} (as computed by gfan)",
+        f"source         {variety.source}",
+    ]
+    if prov.get("gfan_version"):
+        lines.append(f"gfan           {prov.get('gfan_version')}, {prov.get('date', '')}")
+    for cmd in prov.get("commands", []):
+        lines.append(f"  command      {cmd}")
+    if prov.get("checks"):
+        for key, val in prov["checks"].items():
+            lines.append(f"  check        {key}: {val}")
+    emit(args, data, lines)
+    return 0

@@ -1,0 +1,8 @@
+"""Camera models X ⊂ P^{n-1} and distortion configurations u.
+
+- :mod:`~tropdeg.models.model`: the built-in two-view models F, E, G, G′, G″, P^8 and user
+  ideals;
+- :mod:`~tropdeg.models.config`: configurations u and ũ (Section 3), the division-model
+  builder ``radial`` (equation (22));
+- :mod:`~tropdeg.models.torus`: the torus stabiliser of X and δ = deg(X × (C*)^r → X_[u]).
+"""
