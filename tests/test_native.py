@@ -10,6 +10,7 @@ import pytest
 from tropdeg.degree import random_translate
 from tropdeg.engine import batched, native
 from tropdeg.engine.count import count
+from tropdeg.errors import CapacityLimit, InternalError
 from tropdeg.models.config import radial
 from tropdeg.tropical.variety import tropical_variety
 
@@ -91,7 +92,7 @@ def test_rank_one_refuses_a_remainder_and_an_overflow():
                 native.rank_one(lib, np.zeros(1), one, m, zero, zero, div * one, out, small)
             assert refused.value.code == native.REMAINDER
     huge = np.array([[[2**61]]], dtype=np.int64)
-    with pytest.raises(batched.Unsupported, match="overflow"):
+    with pytest.raises(CapacityLimit, match="overflow"):
         batched._kernel(native.rank_one, np.zeros(1), 4 * one, huge, zero, zero, one, out, False)
 
 
@@ -121,7 +122,7 @@ def test_out_of_range_arguments_are_refused_before_the_call():
     m = np.zeros((1, 1, 1), dtype=np.int64)
     zero = np.zeros((1, 1), dtype=np.int64)
     out = np.empty((1, 1, 1), dtype=np.int64)
-    with pytest.raises(ValueError, match="index"):
+    with pytest.raises(InternalError, match="index"):
         native.rank_one(lib, 5 * one, one, m, zero, zero, one, out, True)
 
 
@@ -156,9 +157,9 @@ def test_key_counts_match_the_sorting_route(monkeypatch):
     keys = keys[np.bincount(keys)[keys] <= 2]  # at most twice each
     thrice = np.array([7, 3, 7, 7], dtype=np.int64)
     single = batched._unique_mask(keys)
-    with pytest.raises(batched.Unsupported, match="three times"):
+    with pytest.raises(InternalError, match="three times"):
         batched._unique_mask(thrice)
     monkeypatch.setattr(native, "library", lambda: None)
     assert np.array_equal(single, batched._unique_mask(keys))
-    with pytest.raises(batched.Unsupported, match="three times"):
+    with pytest.raises(InternalError, match="three times"):
         batched._unique_mask(thrice)

@@ -67,14 +67,14 @@ times, a start vertex that does not verify) is a bug: :class:`~tropdeg.errors.In
 never caught.
 
 **Two implementations of the inner loops.**  The ratio tests, the entering walks, the
-rank-one updates and the (face, T) bookkeeping run in C (``tropdeg/_kernels.c`` via
-:mod:`tropdeg.engine.native`) when it is built: one pass each, ratios compared by cross-multiplication
-in 128 bits, divisions by the inverse of the odd part modulo 2^64 checked by multiplying back,
-every result checked to fit, keys in hash sets.  Otherwise numpy runs the same steps, with
-the keys sorted: floating point proposes a ratio-test minimum, certified when the runner-up is
-larger by a relative margin far above the rounding error and otherwise decided with Python
-integers, and proposes quotients that int64 multiplication accepts.  Both give the same terms
-(tests/test_native.py).
+rank-one updates and the (face, T) bookkeeping run in C (``tropdeg/engine/_kernels.c`` via
+:mod:`tropdeg.engine.native`) when it is built: one pass each, ratios compared by
+cross-multiplication in 128 bits, divisions by the inverse of the odd part modulo 2^64 checked
+by multiplying back, every result checked to fit, keys in hash sets.  Otherwise numpy runs the
+same steps, with the keys sorted: floating point proposes a ratio-test minimum, certified when
+the runner-up is larger by a relative margin far above the rounding error and otherwise decided
+with Python integers, and proposes quotients that int64 multiplication accepts.  Both give the
+same terms (tests/test_native.py).
 
 **Pruning** (all exact). (1) A breadth-first candidate is tested for relint G *before* its
 state is built (the sign of h·Z' needs only column 0 of M'). (2) The two edges known to lead
@@ -184,7 +184,7 @@ def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
 
 
 def _kernel(call: Callable[..., Any], *args: Any) -> Any:
-    """A call of a C kernel (:mod:`tropdeg.engine.native`), its refusals as the engine's exceptions."""
+    """A call of a C kernel (:mod:`tropdeg.engine.native`), its refusals as the engine's errors."""
     try:
         return call(native.library(), *args)
     except native.KernelError as exc:

@@ -7,7 +7,8 @@ steps in numpy.  :func:`library` returns None then; :func:`status` says which is
 :func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`key_counts` and
 :class:`KeySet` marshal numpy arrays (int64, last axis contiguous; strides are passed in
 elements), check the shapes and indices the C code relies on, and raise :class:`KernelError`
-with the kernel's return code when it refuses.
+with the kernel's return code when it refuses; arguments that break what the C code relies on
+(a bug of the caller) raise :class:`~tropdeg.errors.InternalError` before the call.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW = 0, 1, 2, 3
@@ -107,13 +110,13 @@ def _run(code: int) -> None:
 def _strides(a: np.ndarray) -> tuple[int, ...]:
     """The strides of ``a`` in elements, but the last (which must be 1)."""
     if a.dtype != np.int64 or a.strides[-1] != a.itemsize:
-        raise ValueError("internal: a kernel argument is not int64 with a contiguous last axis")
+        raise InternalError("a kernel argument is not int64 with a contiguous last axis")
     return tuple(x // a.itemsize for x in a.strides[:-1])
 
 
 def _require(ok: bool, what: str) -> None:
     if not ok:
-        raise ValueError(f"internal: bad kernel arguments ({what})")
+        raise InternalError(f"bad kernel arguments ({what})")
 
 
 def _within(index: np.ndarray, size: int) -> bool:
@@ -207,7 +210,7 @@ def rank_one(
         (m_item, m_col), (u_item,), (v_item,) = _strides(m), _strides(u), _strides(v)
         o_item, o_col = _strides(out)
         if o_col != width or out.shape[0] != k:
-            raise ValueError("internal: the output of rank_one has the wrong layout")
+            raise InternalError("the output of rank_one has the wrong layout")
         _run(
             lib.rank_one(
                 *(k, cols, width, idx.ctypes.data, a.ctypes.data, m.ctypes.data, m_item, m_col),
@@ -242,6 +245,7 @@ class KeySet:
         return self._insert(keys)
 
     def _insert(self, keys: np.ndarray) -> np.ndarray:
+        _require(not len(keys) or int(keys.min()) >= 0, "KeySet: a negative key")
         fresh = np.empty(len(keys), dtype=np.int64)
         count = np.zeros(1, dtype=np.int64)
         if len(keys):
@@ -262,6 +266,7 @@ class KeySet:
 def key_counts(lib: Any, keys: np.ndarray) -> np.ndarray:
     """The number of occurrences of each key among ``keys`` (non-negative int64)."""
     keys = _int64(keys)
+    _require(not len(keys) or int(keys.min()) >= 0, "key_counts: a negative key")
     cap = _capacity(len(keys))
     table = np.full(cap, -1, dtype=np.int64)
     counts = np.zeros(cap, dtype=np.int64)
