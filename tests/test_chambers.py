@@ -90,6 +90,33 @@ def test_certificate_catches_a_missing_vertex():
         verify_certificate(broken, requery=False)
 
 
+def test_certificate_refuses_a_supporting_hyperplane_in_place_of_a_facet():
+    """A forged file: one facet replaced by a hyperplane that supports Ch(F) in a smaller face,
+    with a certificate entry as the oracle would give it; only the facet *set* can tell."""
+    from dataclasses import replace
+
+    from tropdeg.chambers.polytope import CertificateEntry, _canonical_direction, generic_query
+
+    poly = chow_polytope("F")
+    (a1, _), (a2, _) = poly.facets[0], poly.facets[1]
+    forged = _canonical_direction([x + y for x, y in zip(a1, a2, strict=True)])
+    assert forged not in {a for a, _ in poly.facets}
+    offset = max(sum(x * y for x, y in zip(forged, v, strict=True)) for v in poly.vertices)
+    vertex = next(
+        v for v in poly.vertices if sum(x * y for x, y in zip(forged, v, strict=True)) == offset
+    )
+    query, scale, delta = generic_query(forged, poly.coordinate_sum, random.Random(0))
+    entry = CertificateEntry("facet", forged, offset, query, vertex, scale, delta)
+    broken = replace(
+        poly,
+        facets=((forged, offset), *poly.facets[1:]),
+        certificate=(*poly.certificate, entry),
+    )
+    verify_certificate(poly, requery=False)  # the real one passes
+    with pytest.raises(tropdeg.TropdegError, match="facets"):
+        verify_certificate(broken, requery=False)
+
+
 # ----------------------------------------------------------- Theorem 3.2: two ways
 
 

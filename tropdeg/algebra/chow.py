@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations, product
 
-from tropdeg.errors import MethodError
+from tropdeg.errors import InternalError, MethodError
 from tropdeg.models.config import Configuration
 from tropdeg.models.model import Model
 
@@ -116,7 +116,7 @@ def top_components(gens: Sequence[Monomial], n: int) -> dict[tuple[int, ...], in
         covers = [s for s in combinations(range(n), c) if all(sup & set(s) for sup in supports)]
         if covers:
             return {s: _local_length(gens, s) for s in covers}
-    raise MethodError("internal: a monomial ideal without a cover")
+    raise InternalError("a monomial ideal without a cover")
 
 
 def _local_length(gens: Sequence[Monomial], s: tuple[int, ...]) -> int:
@@ -126,7 +126,7 @@ def _local_length(gens: Sequence[Monomial], s: tuple[int, ...]) -> int:
     for k in range(len(s)):
         powers = [g[k] for g in local if all(e == 0 for i, e in enumerate(g) if i != k)]
         if not powers:
-            raise MethodError("internal: a top component is not isolated")
+            raise InternalError("a top component is not isolated")
         bounds.append(min(powers))
     return sum(
         1

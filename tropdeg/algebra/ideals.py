@@ -55,7 +55,7 @@ from math import gcd
 from typing import Any, Literal
 
 from tropdeg.algebra.chow import chow_degree
-from tropdeg.errors import ConfigError, MethodError
+from tropdeg.errors import ConfigError, InternalError, MethodError
 from tropdeg.models.config import Configuration, parse_configuration
 from tropdeg.models.model import Model, model_from_equations
 
@@ -515,20 +515,20 @@ def _theorem_3_10(
 
 
 def _m2_ideal(ideal: DistortedIdeal, ring_field: str) -> str:
+    """The ring and the ideal as M2 code, through the M2 serializer (variables ``x0, ...``)."""
+    from tropdeg.backends import macaulay2
+
+    field_ = _m2_field(ring_field)
+    names = [f"x{i}" for i in range(len(ideal.variables))]
+    polys = macaulay2.parse_polynomials(ideal.generators, ideal.variables, names)
+    body = ",\n".join(polys)
+    return f"R = {field_}[{','.join(names)}];\nI = ideal {{{body}}};\n"
+
+
+def _m2_field(ring_field: str) -> str:
     if ring_field not in FIELDS:
         raise MethodError(f"unknown field {ring_field!r}; choose one of {', '.join(FIELDS)}")
-    n = len(ideal.variables)
-    ring = ",".join(f"x{i}" for i in range(n))
-    index = {v: i for i, v in enumerate(ideal.variables)}
-    polys = (
-        "{"
-        + ",\n".join(
-            re.sub(r"[A-Za-z_][A-Za-z0-9_]*", lambda m: f"x{index[m.group(0)]}", g)
-            for g in ideal.generators
-        )
-        + "}"
-    )
-    return f"R = {ring_field}[{ring}];\nI = ideal {polys};\n"
+    return ring_field
 
 
 @dataclass(frozen=True)
@@ -664,7 +664,7 @@ def decompose(config: Configuration, any_order: bool = True) -> Decomposition:
     if found:
         return found[0]
     _fibre_steps(config, tuple(range(config.r)))  # raises the MethodError of the given order
-    raise MethodError("internal: the given order decomposes u after all")
+    raise InternalError("the given order decomposes u after all")
 
 
 def decompositions(
@@ -776,8 +776,8 @@ def iterated_degree(
     """deg X_[u] for a decomposable u (Proposition 4.2): Theorem 3.10, then Theorem 3.2.
 
     X_[u] = (X_[v])_[w] (eq. (23)); I(X_[v]) comes from :func:`ideal_of_distortion` (for r > 2
-    repeatedly) and the last step is Theorem 3.2 (:func:`tropdeg.algebra.chow.chow_degree`).  Table 2:
-    F 24, E 76, G 104, G' 56; Table 3 (r = 4): F 115, E 354, G 475, G' 245.
+    repeatedly) and the last step is Theorem 3.2 (:func:`tropdeg.algebra.chow.chow_degree`).
+    Table 2: F 24, E 76, G 104, G' 56; Table 3 (r = 4): F 115, E 354, G 475, G' 245.
     """
     if config.is_one_parameter_initial_segments():
         return chow_degree(model, config).degree
@@ -806,11 +806,8 @@ def matches_elimination(
     if len(ideal.variables) != len(config.columns):
         raise MethodError("the ideal and the configuration have different numbers of coordinates")
     n, r = len(model.variables), config.r
-    index = {v: i for i, v in enumerate(model.variables)}
-    rename = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-    eqs = [
-        rename.sub(lambda m: f"a{index[m.group(0)]}", e.replace("**", "^")) for e in model.equations
-    ]
+    field_ = _m2_field(ring_field)
+    eqs = macaulay2.parse_polynomials(model.equations, model.variables, [f"a{i}" for i in range(n)])
     params = [f"t{k}" for k in range(r)]
     images = []
     for i, a in ideal_columns(model, config, ideal):
@@ -818,7 +815,7 @@ def matches_elimination(
         images.append("*".join(factors))
     source = ",".join(f"a{i}" for i in range(n))
     script = (
-        f"S = {ring_field}[{source}{',' if r else ''}{','.join(params)}];\n"
+        f"S = {field_}[{source}{',' if r else ''}{','.join(params)}];\n"
         f"J = ideal {{{', '.join(eqs)}}};\n"
         + _m2_ideal(ideal, ring_field)
         + f"F = map(S/J, R, {{{', '.join(images)}}});\n"

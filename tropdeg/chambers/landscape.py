@@ -282,6 +282,8 @@ class Landscape:
     terms: dict[tuple[int, int], tuple[dict[str, Any], ...]] = field(
         default_factory=dict, repr=False
     )
+    # points where the batched engine met a capacity limit and the rational one counted
+    fallbacks: dict[tuple[int, int], str] = field(default_factory=dict)
 
     def piece_at(self, p: int, q: int) -> Piece | None:
         for piece in self.pieces:
@@ -298,11 +300,16 @@ class Landscape:
             "grid": [[p, q, d] for (p, q), d in sorted(self.degrees.items())],
             "pieces": [piece.to_json() for piece in self.pieces],
             "unresolved": [list(x) for x in self.unresolved],
+            "fallbacks": [[p, q, why] for (p, q), why in self.fallbacks.items()],
         }
 
     def table(self) -> str:
         """The pieces as lines ``deg = α + β·p + γ·q   on <region>``."""
-        return "\n".join(f"{piece.formula:32s} on {piece.region()}" for piece in self.pieces)
+        lines = [f"{piece.formula:32s} on {piece.region()}" for piece in self.pieces]
+        if self.fallbacks:
+            shown = "; ".join(f"({p}, {q}): {why}" for (p, q), why in self.fallbacks.items())
+            lines.append(f"engine fallbacks at {len(self.fallbacks)} point(s): {shown}")
+        return "\n".join(lines)
 
 
 def _grid_points(grid: object) -> list[tuple[int, int]]:
@@ -324,7 +331,7 @@ def _ignore_sigint() -> None:
 
 def _degree_task(
     args: tuple[Any, Family, int, int, str],
-) -> tuple[int, int, int, tuple[dict[str, Any], ...]]:
+) -> tuple[int, int, int, tuple[dict[str, Any], ...], str | None]:
     model, family, p, q, method = args
     import tropdeg
 
@@ -335,7 +342,8 @@ def _degree_task(
             {"cone": t.cone, "T": list(t.rows), "multiplicity": t.multiplicity, "det": t.det}
             for t in result.counts[0].terms
         )
-    return p, q, result.degree, terms
+    fallback = next((c.fallback for c in result.counts if c.fallback), None)
+    return p, q, result.degree, terms, fallback
 
 
 class _Progress:
@@ -371,11 +379,17 @@ def _sweep(
     method: str,
     workers: int,
     progress: bool,
-) -> tuple[dict[tuple[int, int], int], dict[tuple[int, int], tuple[dict[str, Any], ...]]]:
+) -> tuple[
+    dict[tuple[int, int], int],
+    dict[tuple[int, int], tuple[dict[str, Any], ...]],
+    dict[tuple[int, int], str],
+]:
+    """The degree, the terms and any engine fallback (its reason) at every point."""
     name = model if isinstance(model, str) else model.name
     bar = _Progress(len(points), f"landscape {name}", progress)
     degrees: dict[tuple[int, int], int] = {}
     terms: dict[tuple[int, int], tuple[dict[str, Any], ...]] = {}
+    fallbacks: dict[tuple[int, int], str] = {}
     tasks = [(model, family, p, q, method) for p, q in points]
     if method == "support":
         poly = chow_polytope(name)
@@ -383,24 +397,28 @@ def _sweep(
             degrees[(p, q)] = support(poly, family.vector(p, q))
             bar.step()
         bar.close()
-        return degrees, terms
+        return degrees, terms, fallbacks
     if workers <= 1:
         try:
             for task in tasks:
-                p, q, d, t = _degree_task(task)
+                p, q, d, t, why = _degree_task(task)
                 degrees[(p, q)], terms[(p, q)] = d, t
+                if why:
+                    fallbacks[(p, q)] = why
                 bar.step()
         except KeyboardInterrupt:
             bar.close("interrupted")
             raise
         bar.close()
-        return degrees, terms
+        return degrees, terms, fallbacks
     ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
     pool = ctx.Pool(workers, initializer=_ignore_sigint)
     try:
         chunk = max(1, len(tasks) // (8 * workers))
-        for p, q, d, t in pool.imap_unordered(_degree_task, tasks, chunksize=chunk):
+        for p, q, d, t, why in pool.imap_unordered(_degree_task, tasks, chunksize=chunk):
             degrees[(p, q)], terms[(p, q)] = d, t
+            if why:
+                fallbacks[(p, q)] = why
             bar.step()
         pool.close()
     except KeyboardInterrupt:
@@ -414,7 +432,7 @@ def _sweep(
     finally:
         pool.join()
     bar.close()
-    return degrees, terms
+    return degrees, terms, fallbacks
 
 
 def _triangles(points: Iterable[tuple[int, int]]) -> list[tuple[tuple[int, int], ...]]:
@@ -553,7 +571,7 @@ def landscape(
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     show = sys.stderr.isatty() if progress is None else progress
     spec: str | Model = model if isinstance(model, str) else mdl
-    degrees, terms = _sweep(spec, fam, points, method, workers, show)
+    degrees, terms, fallbacks = _sweep(spec, fam, points, method, workers, show)
     poly: ChowPolytope | None = None
     if fam.is_one_parameter:
         try:
@@ -603,4 +621,5 @@ def landscape(
         method,
         time.perf_counter() - t0,
         terms,
+        dict(sorted(fallbacks.items())),
     )

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tropdeg.errors import CacheError, ConfigError, MethodError, TropdegError
+from tropdeg.errors import CacheError, ConfigError, InternalError, MethodError, TropdegError
 from tropdeg.models.model import Model, builtin_model
 from tropdeg.tropical.fan import permutation_group
 
@@ -255,17 +255,13 @@ class _Hull:
 
 def _hull(points: Iterable[Vector]) -> _Hull:
     """conv(points) by PyNormaliz: vertices, facets a·x ≤ h, equations e·x = c (exact)."""
-    try:
-        import PyNormaliz
-    except ImportError:  # pragma: no cover
-        raise TropdegError(
-            "Chow polytopes need PyNormaliz: pip install 'tropdeg[normaliz]'"
-        ) from None
+    import PyNormaliz  # a core dependency
+
     pts = sorted(set(points))
     cone = PyNormaliz.Cone(polytope=[list(p) for p in pts])
     verts = [tuple(r[:-1]) for r in cone.ExtremeRays() if r[-1] == 1]
     if len(verts) != len(cone.ExtremeRays()):
-        raise MethodError("internal: a non-integral vertex in a hull of integer points")
+        raise InternalError("a non-integral vertex in a hull of integer points")
     facets = []
     for row in cone.SupportHyperplanes():  # row·(x, 1) ≥ 0, i.e. (−row[:-1])·x ≤ row[-1]
         a = tuple(-x for x in row[:-1])
@@ -346,7 +342,7 @@ def compute_chow_polytope(
         calls += len(todo)
         for d, q, v in zip(todo, queries, verts, strict=True):
             if sum(v) != bound:
-                raise MethodError(f"internal: a Chow point of {mdl.name} sums to {sum(v)}")
+                raise InternalError(f"a Chow point of {mdl.name} sums to {sum(v)}")
             answers[d] = (q, v)
 
     def orbit(points: Iterable[Vector]) -> set[Vector]:
@@ -478,7 +474,8 @@ def verify_certificate(
     every facet and both sides of every nontrivial equation have an entry.  With ``requery``,
     the oracle is asked again (all entries, or a seeded sample of ``sample`` of them) and must
     return the stored answer.  With ``check_hull`` (about 2 minutes for E's 7596 vertices),
-    PyNormaliz recomputes conv(vertices) and its facets must be the stored ones.  Raises
+    PyNormaliz recomputes conv(vertices): its vertices and facets (as sets, each facet a·x ≤ h
+    with a in canonical form) must be the stored ones.  Raises
     :class:`MethodError` on the first failure.
     """
     mdl = model or builtin_model(polytope.model)
@@ -504,11 +501,12 @@ def verify_certificate(
         raise MethodError(
             f"{polytope.model}: {len(needed - covered)} directions lack a certificate"
         )
-    hull = _hull(verts) if check_hull else None
-    if hull is not None and (
-        len(hull.vertices) != len(verts) or len(hull.facets) != len(polytope.facets)
-    ):
-        raise MethodError(f"{polytope.model}: the stored vertices and facets do not match the hull")
+    if check_hull:
+        hull = _hull(verts)
+        if set(hull.vertices) != vset:
+            raise MethodError(f"{polytope.model}: the stored vertices are not those of their hull")
+        if set(_rehomed(hull)) != set(polytope.facets):
+            raise MethodError(f"{polytope.model}: the stored facets are not those of the hull")
     if not requery:
         return 0
     entries = list(polytope.certificate)

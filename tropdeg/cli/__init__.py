@@ -17,13 +17,14 @@ import importlib
 import shlex
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 
 from tropdeg import __version__
 from tropdeg.errors import TropdegError
 
 # The command modules, in the order of ``tropdeg --help``.
-COMMAND_MODULES = ("degree", "fan", "config", "chambers", "ideal")
+COMMAND_MODULES = ("degree", "fan", "config", "chambers", "ideal", "experiments")
 
 ISSUES = "please report it with this command line"
 
@@ -53,10 +54,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(
+    message: Warning | str, category: type[Warning], *_: object, **__: object
+) -> None:
+    """A warning is one line, like an error: ``tropdeg: warning: ...``."""
+    print(f"tropdeg: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.showwarning = _show_warning
     try:
         code: int = args.run(args)
         sys.stdout.flush()

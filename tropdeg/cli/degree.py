@@ -130,6 +130,7 @@ def cmd_degree(args: argparse.Namespace) -> int:
         f"Prop. 3.1   {bound}",
         f"delta       {result.delta} (degree of X x (C*)^r -> X_[u]; raw count {result.raw})",
         f"method      {_describe_method(result)}",
+        *_engine_lines(result),
         f"time        {result.seconds:.3f} s",
     ]
     if result.chow_point:
@@ -167,6 +168,19 @@ def cmd_check(args: argparse.Namespace) -> int:
     ]
     emit(args, data, lines)
     return 0
+
+
+def _engine_lines(result: DegreeResult) -> list[str]:
+    """Which engine counted, and why the fast one did not where it did not."""
+    if not result.counts:
+        return []
+    engines = sorted({c.engine for c in result.counts})
+    lines = [f"engine      {', '.join(engines)}"]
+    for c in result.counts:
+        if c.fallback:
+            lines.append(f"fallback    the batched engine met a capacity limit: {c.fallback}")
+            break
+    return lines
 
 
 def _describe_method(result: DegreeResult) -> str:

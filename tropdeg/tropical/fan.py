@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from tropdeg import lattice
-from tropdeg.errors import FanError
+from tropdeg.errors import FanError, InternalError
 from tropdeg.lattice import IntMatrix, IntVector
 
 
@@ -389,7 +389,7 @@ def _normal_in_span(span: IntMatrix, facet_gens: Sequence[Sequence[int]], n: int
     system = [tuple(_dot(b, g) for b in span) for g in facet_gens]
     coeffs = lattice.integer_kernel(system, len(span)) if system else ()
     if len(coeffs) != 1:
-        raise FanError("internal: facet normal is not unique")
+        raise InternalError("facet normal is not unique")
     h = [0] * n
     for c, b in zip(coeffs[0], span, strict=True):
         for i in range(n):
@@ -684,7 +684,7 @@ class FaceLattice:
                             normals_arr[i, p] = y if val > 0 else tuple(-c for c in y)
                             break
                     else:
-                        raise FanError(f"internal: no normal separates facet {f} of {rays}")
+                        raise InternalError(f"no normal separates facet {f} of {rays}")
             arrays.append(LevelArrays(rays_arr, basis_arr, facets_arr, normals_arr))
         return cls(arrays)
 

@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Time tropdeg as users run it: whole processes, against Macaulay2 in the same run.
+
+Issue 10's targets, each a ratio or a count measured here, never asserted in the tests:
+
+* ``tropdeg degree --model E --u examples/table3.json --json`` from the cached fan, the whole
+  process: under 0.3 s (stretch 0.15 s), and at least 10x faster than Macaulay2's F4 count
+  of one random linear section of the same X_[u] (:mod:`tropdeg.algebra.section`);
+* ``tropdeg --help``: under 0.1 s;
+* the README's landscape example (121 points): under 5 s, with zero engine fallbacks.
+
+Each command runs ``--repeat`` times (default 5); the minimum and the median are printed.
+
+    python benchmarks/cli.py              # from the repository root
+    python benchmarks/cli.py --no-m2 --repeat 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+TROPDEG = [sys.executable, "-m", "tropdeg"]
+ONE_SHOT = ["degree", "--model", "E", "--u", "examples/table3.json", "--json"]
+LANDSCAPE = [
+    "landscape",
+    "--model",
+    "G",
+    "--family",
+    "examples/family_cameras.json",
+    "--p",
+    "0:10",
+    "--q",
+    "0:10",
+    "--json",
+]
+
+
+def timed(args: list[str], repeat: int) -> tuple[list[float], str]:
+    """Wall-clock seconds of ``repeat`` runs of a whole process, and the last one's stdout."""
+    times, out = [], ""
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, check=False)
+        times.append(time.perf_counter() - t0)
+        if done.returncode != 0:
+            raise SystemExit(f"{' '.join(args)} failed: {done.stderr.strip()}")
+        out = done.stdout
+    return times, out
+
+
+def show(label: str, times: list[float], target: float | None = None) -> float:
+    best, median = min(times), statistics.median(times)
+    goal = f"   (target {target} s: {'met' if median < target else 'NOT met'})" if target else ""
+    print(f"{label:<44} min {best:7.3f} s   median {median:7.3f} s{goal}", flush=True)
+    return median
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="runs per command (default 5)")
+    parser.add_argument("--no-m2", action="store_true", help="skip the Macaulay2 baseline")
+    args = parser.parse_args()
+
+    times, _ = timed([*TROPDEG, "--help"], args.repeat)
+    show("tropdeg --help", times, 0.1)
+    times, out = timed([*TROPDEG, *ONE_SHOT], args.repeat)
+    one_shot = show("tropdeg degree --model E --u table3 --json", times, 0.3)
+    result = json.loads(out)
+    print(f"  degree {result['degree']}, engine {result['engine']}, fallback {result['fallback']}")
+
+    if not args.no_m2 and shutil.which("M2") is not None:
+        import tropdeg
+        from tropdeg.algebra.section import section_count
+        from tropdeg.models.config import radial
+
+        m2 = []
+        for seed in range(min(args.repeat, 3)):
+            base = section_count(tropdeg.builtin_model("E"), radial(2, 2), seed=seed)
+            if base.raw_count != result["raw_count"]:
+                print(f"Macaulay2 counts {base.raw_count}, tropdeg {result['raw_count']}")
+                return 1
+            m2.append(base.seconds)
+        m2_median = show("Macaulay2 F4 section count, same X_[u]", m2)
+        ratio = m2_median / one_shot
+        print(
+            f"  Macaulay2 / tropdeg (whole process): {ratio:.1f}x   (target 10x: "
+            f"{'met' if ratio >= 10 else 'NOT met'})"
+        )
+
+    times, out = timed([*TROPDEG, *LANDSCAPE], max(1, args.repeat // 2))
+    show("README landscape example (G, 121 points)", times, 5.0)
+    land = json.loads(out)
+    print(
+        f"  {len(land['grid'])} points, {len(land['pieces'])} pieces, "
+        f"{len(land['fallbacks'])} engine fallbacks"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,134 @@
+"""The ``experiment`` command: Section 5.2's real-root statistics at scale.
+
+``tropdeg experiment realroots`` runs (or resumes) a chunked experiment and prints its
+tables; ``tropdeg experiment report`` prints them again from the results file.  The library
+is imported inside the run functions, so that ``tropdeg --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from tropdeg.cli.common import command, say
+
+SCENARIO_NAMES = ("noise-free", "noise", "sideways")
+
+EPILOG = """examples:
+  tropdeg experiment realroots --scenario noise-free --runs 500000 --seed 1 --out nf.parquet
+  tropdeg experiment realroots --scenario noise --runs 100000 --seed 2 --out n.parquet \\
+      --scheduler tcp://host:8786
+  tropdeg experiment realroots --scenario sideways --runs 1000 --seed 3 --certify \\
+      --chunk-size 10 --out sideways-certified.parquet
+  tropdeg experiment report nf.parquet --json
+
+An interrupted run (Ctrl-C) keeps its finished chunks in OUT.partial/; the same command
+resumes it.  Results do not depend on the number of workers.
+"""
+
+
+def _int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    return value
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    p = command(
+        sub,
+        common,
+        "experiment",
+        help="Section 5.2 experiments: real roots of f+E+λ on synthetic scenes",
+        epilog=EPILOG,
+        description="Real-root statistics of a minimal solver on synthetic scenes (Sect. 5.2).",
+    )
+    esub = p.add_subparsers(dest="experiment_command", metavar="ACTION", required=True)
+    q = command(
+        esub,
+        common,
+        "realroots",
+        help="run or resume an experiment and print Tables 5-10 beside the paper's",
+        epilog=EPILOG,
+    )
+    q.add_argument("--solver", default="fEl", help="the solver (default fEl, f+E+λ)")
+    # No choices= here: an unknown scenario is a one-line ExperimentError like every other.
+    q.add_argument(
+        "--scenario", required=True, help=f"one of {', '.join(SCENARIO_NAMES)}"
+    )
+    q.add_argument("--runs", type=_int, required=True, help="number of scenes")
+    q.add_argument("--seed", type=_int, required=True, help="the root seed (≥ 0)")
+    q.add_argument("--out", required=True, metavar="FILE", help="the results file (parquet)")
+    q.add_argument(
+        "--chunk-size",
+        type=_int,
+        default=None,
+        help="scenes per chunk (default 5000; 10 with --certify); part of the experiment",
+    )
+    q.add_argument(
+        "--sigma", type=float, default=None, help="image noise in pixels (scenario default)"
+    )
+    q.add_argument(
+        "--certify",
+        action="store_true",
+        help="also count real roots exactly with msolve (about 1.5 s per scene)",
+    )
+    q.add_argument("--workers", type=_int, default=None, help="local processes")
+    q.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a Dask scheduler, e.g. tcp://host:8786 (default: local processes)")
+    q.add_argument("--quiet", action="store_true", help="no progress line")
+    q.add_argument("--json", action="store_true", help="print the summary as JSON")
+    q.set_defaults(run=cmd_realroots)
+    r = command(esub, common, "report", help="print the tables of a results file", epilog=EPILOG)
+    r.add_argument("results", help="a results file of 'experiment realroots'")
+    r.add_argument("--json", action="store_true", help="print the summary as JSON")
+    r.set_defaults(run=cmd_report)
+
+
+def _print(args: argparse.Namespace, doc: dict[str, Any]) -> None:
+    from tropdeg.experiments import report
+
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        print(report.text(doc))
+
+
+def cmd_realroots(args: argparse.Namespace) -> int:
+    import time
+
+    from tropdeg.errors import ExperimentError
+    from tropdeg.experiments import report, runner
+
+    if args.workers is not None and args.workers <= 0:
+        raise ExperimentError(f"--workers must be a positive integer, not {args.workers}")
+    chunk = args.chunk_size if args.chunk_size is not None else (10 if args.certify else 5000)
+    exp = runner.Experiment(
+        scenario=args.scenario,
+        runs=args.runs,
+        seed=args.seed,
+        solver=args.solver,
+        chunk_size=chunk,
+        sigma=args.sigma,
+        certify=args.certify,
+    )
+    runner.check_output_path(args.out)
+    start = time.monotonic()
+    out = runner.run(
+        exp, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet
+    )
+    if not args.quiet:
+        say(f"  {args.out}: {exp.runs:,} scenes, {time.monotonic() - start:.1f} s this session")
+    manifest, cols = runner.load(out)
+    _print(args, report.summary(manifest, cols))
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from tropdeg.experiments import report, runner
+
+    manifest, cols = runner.load(args.results)
+    _print(args, report.summary(manifest, cols))
+    return 0
