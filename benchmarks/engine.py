@@ -2,7 +2,7 @@
 
 Usage::
 
-    PYTHONPATH=. python benchmarks/engine.py [--seed 1] [--repeat 3] [--rational small|all|none]
+    python benchmarks/engine.py [--seed 1] [--repeat 3] [--rational small|all|none]
         [--only T3:E,T3:G]
 
 The fans are loaded first (``tropical_variety(name).fan``, min convention), so the timings are
@@ -21,9 +21,15 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import sys
 import time
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path
+
+sys.path.insert(
+    0, str(Path(__file__).resolve().parent.parent)
+)  # python benchmarks/... from the root
 
 from tropdeg.degree import random_translate
 from tropdeg.engine import native

@@ -2,7 +2,7 @@
 
 Usage::
 
-    PYTHONPATH=. python benchmarks/section_baseline.py [--seeds 0] [--timeout 900]
+    python benchmarks/section_baseline.py [--seeds 0] [--timeout 900]
         [--primes 65521 65519] [--only T3:E,T3:G] [--jsonl out.jsonl]
 
 For each entry (model, configuration) it runs :func:`tropdeg.algebra.section.section_count` once per
@@ -21,6 +21,11 @@ import json
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
+
+sys.path.insert(
+    0, str(Path(__file__).resolve().parent.parent)
+)  # python benchmarks/... from the root
 
 from tropdeg.algebra.section import DEFAULT_PRIME, section_count
 from tropdeg.errors import TropdegError
