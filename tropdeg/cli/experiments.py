@@ -55,9 +55,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     )
     q.add_argument("--solver", default="fEl", help="the solver (default fEl, f+E+λ)")
     # No choices= here: an unknown scenario is a one-line ExperimentError like every other.
-    q.add_argument(
-        "--scenario", required=True, help=f"one of {', '.join(SCENARIO_NAMES)}"
-    )
+    q.add_argument("--scenario", required=True, help=f"one of {', '.join(SCENARIO_NAMES)}")
     q.add_argument("--runs", type=_int, required=True, help="number of scenes")
     q.add_argument("--seed", type=_int, required=True, help="the root seed (≥ 0)")
     q.add_argument("--out", required=True, metavar="FILE", help="the results file (parquet)")
@@ -76,8 +74,12 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="also count real roots exactly with msolve (about 1.5 s per scene)",
     )
     q.add_argument("--workers", type=_int, default=None, help="local processes")
-    q.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="a Dask scheduler, e.g. tcp://host:8786 (default: local processes)")
+    q.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="a Dask scheduler, e.g. tcp://host:8786 (default: local processes)",
+    )
     q.add_argument("--quiet", action="store_true", help="no progress line")
     q.add_argument("--json", action="store_true", help="print the summary as JSON")
     q.set_defaults(run=cmd_realroots)

@@ -1,0 +1,226 @@
+"""The experiment runner: deterministic chunks, resumable files, Dask = local, bad input.
+
+The runner's machinery is tested with a small stand-in solver defined here (it is not a
+solver of anything: it returns deterministic pseudo-solutions of the data's shape).  The
+real f+E+λ solver is exercised by tests/test_experiments_fel.py.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from tropdeg.errors import ExperimentError, OutputError
+from tropdeg.experiments import report, runner, scenes
+from tropdeg.experiments.runner import Experiment
+
+
+class StandIn:
+    """Deterministic pseudo-solutions: 23 per instance from the null space of C."""
+
+    def solve_batch(self, pairs: np.ndarray, residuals: bool = True) -> SimpleNamespace:
+        ul, vl = pairs[:, :, 0, 0], pairs[:, :, 0, 1]
+        ur, vr = pairs[:, :, 1, 0], pairs[:, :, 1, 1]
+        r2 = ur**2 + vr**2
+        one = np.ones_like(ul)
+        c = np.stack(
+            [ul * ur, ul * vr, ul, ul * r2, vl * ur, vl * vr, vl, vl * r2, ur, vr, one, r2], -1
+        )
+        _, _, vt = np.linalg.svd(c)
+        null = vt[:, 7:, :]  # (B, 5, 12)
+        coeffs = np.cos(np.arange(23 * 5).reshape(23, 5))
+        m = np.einsum("sk,bkj->bsj", coeffs, null)
+        x = m[..., [0, 1, 2, 4, 5, 6, 8, 9, 10]].reshape(*m.shape[:2], 3, 3)
+        lam = m[..., 3] / m[..., 2]
+        real = np.sin(1e3 * m[..., 0]) > 0
+        failed = np.abs(np.sin(1e4 * ul[:, 0])) < 0.02
+        return SimpleNamespace(
+            X=x.astype(complex), lam=lam[..., None].astype(complex), real=real, failed=failed
+        )
+
+
+SOLVER = f"{__name__}:StandIn"
+
+
+def small(**kw: object) -> Experiment:
+    args: dict[str, object] = {
+        "scenario": "noise-free",
+        "runs": 45,
+        "seed": 3,
+        "solver": SOLVER,
+        "chunk_size": 10,
+    }
+    args.update(kw)
+    return Experiment(**args)  # type: ignore[arg-type]
+
+
+def test_chunks_do_not_depend_on_order() -> None:
+    exp = small()
+    a = runner.run_chunk(exp, 2)
+    b = runner.run_chunk(exp, 2)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    assert list(a["scene"]) == list(range(20, 30))
+    # chunk i is the i-th child of SeedSequence(seed).spawn
+    child = np.random.SeedSequence(3).spawn(3)[2]
+    s = scenes.generate("noise-free", 10, child)
+    np.testing.assert_array_equal(a["f"], s.f)
+
+
+def test_counts_on_known_solutions() -> None:
+    s = scenes.generate("noise-free", 4, seed=1)
+    x = np.zeros((4, 5, 3, 3), dtype=complex)
+    lam = np.zeros((4, 5), dtype=complex)
+    x[:, 0], lam[:, 0] = s.X, s.lam  # the truth, real
+    x[:, 1], lam[:, 1] = -s.X, s.lam + 0.1  # real, f² > 0, farther away
+    x[:, 2] = s.X.transpose(0, 2, 1) * np.array([1, 1, -1])  # some other real matrix
+    x[:, 3:] = s.X[:, None] + 1j  # non-real
+    real = np.array([True, True, True, False, False])[None].repeat(4, 0)
+    sol = runner.Solutions(x, lam, real, np.ones((4, 5), bool), np.zeros(4, bool))
+    cols = runner.count_solutions(sol, s.f, s.lam)
+    assert list(cols["n_real"]) == [3] * 4
+    f2 = scenes.focal_from_x(x[:, 2].real)
+    assert list(cols["n_positive_f"]) == list(2 + (f2 > 0))
+    assert np.all(cols["err_f"] < 1e-12)
+    assert np.all(cols["err_lambda"] < 1e-12)
+
+
+def _bytes(p: Path) -> bytes:
+    return p.read_bytes()
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(tmp_path: Path) -> None:
+    exp = small()
+    whole = runner.run(exp, tmp_path / "whole.parquet", workers=1, progress=False)
+    cut = tmp_path / "cut.parquet"
+
+    def stop_after(index: int) -> None:
+        if index == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        runner.run(exp, cut, workers=1, progress=False, on_chunk=stop_after)
+    assert not cut.exists()
+    part = runner.partial_dir(cut)
+    assert sorted(p.name for p in part.glob("chunk-*")) == [
+        "chunk-000000.parquet",
+        "chunk-000001.parquet",
+    ]
+    seen: list[int] = []
+    runner.run(exp, cut, workers=1, progress=False, on_chunk=seen.append)
+    assert seen == [2, 3, 4]  # only the missing chunks ran
+    assert not part.exists()
+    assert _bytes(cut) == _bytes(whole)
+    # started again on a finished file: nothing to do, nothing changed
+    runner.run(exp, cut, workers=1, progress=False, on_chunk=seen.append)
+    assert seen == [2, 3, 4]
+    assert _bytes(cut) == _bytes(whole)
+
+
+def test_worker_count_does_not_change_results(tmp_path: Path) -> None:
+    exp = small()
+    one = runner.run(exp, tmp_path / "one.parquet", workers=1, progress=False)
+    two = runner.run(exp, tmp_path / "two.parquet", workers=2, progress=False)
+    assert _bytes(one) == _bytes(two)
+
+
+def test_dask_local_cluster_equals_local(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    exp = small()
+    local = runner.run(exp, tmp_path / "local.parquet", workers=1, progress=False)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        via = runner.run(exp, tmp_path / "dask.parquet", scheduler=client, progress=False)
+        by_address = runner.run(
+            exp, tmp_path / "addr.parquet", scheduler=cluster.scheduler_address, progress=False
+        )
+    assert _bytes(via) == _bytes(local)
+    assert _bytes(by_address) == _bytes(local)
+
+
+def test_report_summary_of_a_run(tmp_path: Path) -> None:
+    exp = small()
+    out = runner.run(exp, tmp_path / "r.parquet", workers=1, progress=False)
+    manifest, cols = runner.load(out)
+    doc = report.summary(manifest, cols)
+    assert doc["runs"] == 45
+    ok = ~cols["failed"]
+    want = np.bincount(cols["n_real"][ok]) / ok.sum()
+    for k, v in doc["real_roots"].items():
+        assert v == pytest.approx(want[int(k)])
+    assert sum(doc["positive_f"].values()) == pytest.approx(1.0)
+    assert doc["even_rate"] == pytest.approx(np.mean(cols["n_real"][ok] % 2 == 0))
+    assert 0 <= doc["tv_distance"]["real_roots"] <= 1
+    json.dumps(doc)  # serialisable
+    assert "Table 5" in report.text(doc)
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"scenario": "upside-down"}, "unknown scenario"),
+        ({"runs": 0}, "runs must be a positive integer"),
+        ({"runs": -5}, "runs must be a positive integer"),
+        ({"seed": -1}, "seed"),
+        ({"chunk_size": 0}, "chunk size"),
+    ],
+)
+def test_bad_experiments(kw: dict[str, object], match: str) -> None:
+    with pytest.raises(ExperimentError, match=match):
+        small(**kw)
+
+
+def test_outputs_that_are_refused(tmp_path: Path) -> None:
+    exp = small(runs=5)
+    target = tmp_path / "precious.parquet"
+    target.write_bytes(b"keep me")
+    link = tmp_path / "link.parquet"
+    link.symlink_to(target)
+    fifo = tmp_path / "fifo.parquet"
+    os.mkfifo(fifo)
+    for bad, match in [
+        (link, "symlink"),
+        (fifo, "not a regular file"),
+        (tmp_path, "folder"),
+        (tmp_path / "missing" / "r.parquet", "does not exist"),
+    ]:
+        with pytest.raises(OutputError, match=match):
+            runner.run(exp, bad, workers=1, progress=False)
+    assert target.read_bytes() == b"keep me"
+    assert not runner.partial_dir(link).exists()
+
+
+def test_other_experiment_in_the_way_is_left_intact(tmp_path: Path) -> None:
+    out = runner.run(small(), tmp_path / "r.parquet", workers=1, progress=False)
+    before = _bytes(out)
+    with pytest.raises(ExperimentError, match="another experiment"):
+        runner.run(small(seed=4), out, workers=1, progress=False)
+    assert _bytes(out) == before
+    not_results = tmp_path / "notes.parquet"
+    not_results.write_text("hello")
+    with pytest.raises(ExperimentError, match="not a tropdeg results file"):
+        runner.run(small(), not_results, workers=1, progress=False)
+    assert not_results.read_text() == "hello"
+
+
+def test_unreachable_scheduler(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    out = runner.run(small(), tmp_path / "r.parquet", workers=1, progress=False)
+    before = _bytes(out)
+    with pytest.raises(ExperimentError, match="cannot reach the Dask scheduler"):
+        runner.connect("tcp://127.0.0.1:9", timeout=1)
+    with pytest.raises(ExperimentError, match="cannot reach"):
+        runner.run(small(), out, scheduler="tcp://127.0.0.1:9", progress=False, connect_timeout=1)
+    assert _bytes(out) == before

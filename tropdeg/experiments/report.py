@@ -1,0 +1,283 @@
+"""Tables 5–10 of the paper beside a run's, with total-variation distances.
+
+The paper's rows (percentages, FoCM 2018, Sect. 5.2) are in :data:`PAPER`, read from the
+printed tables; each printed row sums to 100 ± 0.1 (rounding to three digits), and is
+normalised to 1 before the distance is taken.  The total-variation distance of two
+distributions p, q on the counts is ½ Σ |p_k − q_k| over the union of their supports.
+
+:func:`summary` gives the ``--json`` document of ``tropdeg experiment report``:
+``{"runs", "real_roots", "positive_f", "even_rate", "failure_rate", "median_log10_error"}``
+and, for a certified run, ``"certified"`` with the exact distributions and the miscount
+rates.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+PAPER: dict[str, dict[str, dict[int, float]]] = {
+    "noise-free": {
+        "real_roots": dict(
+            zip(
+                range(1, 24, 2),
+                [0.003, 0.276, 2.47, 9.50, 21.0, 28.0, 22.8, 11.5, 3.60, 0.681, 0.078, 0.003],
+                strict=True,
+            )
+        ),
+        "positive_f": dict(
+            enumerate(
+                [
+                    0.003,
+                    0.397,
+                    3.16,
+                    7.93,
+                    14.5,
+                    18.8,
+                    19.9,
+                    15.5,
+                    10.5,
+                    5.54,
+                    2.52,
+                    0.894,
+                    0.295,
+                    0.075,
+                    0.023,
+                    0.005,
+                    0.001,
+                ]
+            )
+        ),
+    },
+    "noise": {
+        "real_roots": dict(
+            zip(
+                range(1, 24, 2),
+                [0.021, 0.509, 3.23, 11.2, 22.4, 27.7, 21.1, 10.1, 3.07, 0.566, 0.062, 0.004],
+                strict=True,
+            )
+        ),
+        "positive_f": dict(
+            enumerate(
+                [
+                    0.243,
+                    1.30,
+                    4.92,
+                    10.2,
+                    16.1,
+                    19.0,
+                    18.5,
+                    13.7,
+                    8.79,
+                    4.33,
+                    1.96,
+                    0.689,
+                    0.217,
+                    0.048,
+                    0.015,
+                    0.002,
+                    0.001,
+                ]
+            )
+        ),
+    },
+    "sideways": {
+        "real_roots": dict(
+            zip(
+                range(1, 24, 2),
+                [0.007, 0.544, 5.14, 16.83, 26.2, 24.9, 16.2, 7.37, 2.30, 0.475, 0.061, 0.006],
+                strict=True,
+            )
+        ),
+        "positive_f": dict(
+            enumerate(
+                [
+                    0.006,
+                    0.755,
+                    3.08,
+                    10.2,
+                    12.9,
+                    20.9,
+                    16.2,
+                    16.0,
+                    8.73,
+                    6.17,
+                    2.61,
+                    1.58,
+                    0.556,
+                    0.253,
+                    0.086,
+                    0.033,
+                    0.011,
+                    0.0044,
+                    0.0016,
+                    0.0012,
+                    0.00002,
+                ]
+            )
+        ),
+    },
+}
+TABLE_NUMBERS = {
+    ("noise-free", "real_roots"): 5,
+    ("noise-free", "positive_f"): 6,
+    ("noise", "real_roots"): 7,
+    ("noise", "positive_f"): 8,
+    ("sideways", "real_roots"): 9,
+    ("sideways", "positive_f"): 10,
+}
+
+
+def distribution(counts: np.ndarray) -> dict[int, float]:
+    """The empirical distribution {count: fraction} of an integer array (empty → {})."""
+    counts = np.asarray(counts)
+    if counts.size == 0:
+        return {}
+    values, freq = np.unique(counts, return_counts=True)
+    return {int(v): float(c) / counts.size for v, c in zip(values, freq, strict=True)}
+
+
+def paper_distribution(scenario: str, what: str) -> dict[int, float]:
+    """The paper's row for ``scenario`` and ``what`` ("real_roots", "positive_f"), summing to 1."""
+    row = PAPER[scenario][what]
+    total = sum(row.values())
+    return {k: v / total for k, v in row.items()}
+
+
+def tv_distance(p: dict[int, float], q: dict[int, float]) -> float:
+    """½ Σ_k |p_k − q_k| (total variation)."""
+    keys = set(p) | set(q)
+    return 0.5 * sum(abs(p.get(k, 0.0) - q.get(k, 0.0)) for k in keys)
+
+
+def _median_log10(err: np.ndarray) -> float | None:
+    err = np.asarray(err, dtype=np.float64)
+    err = err[np.isfinite(err)]
+    if err.size == 0:
+        return None
+    return float(np.median(np.log10(np.maximum(err, 1e-17))))
+
+
+def summary(manifest: dict[str, Any], cols: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The ``--json`` document of a results file (see the module docstring).
+
+    ``failure_rate``: the solver flagged a failure, or (σ = 0) no real solution lies within
+    1e-4 of the truth in both f (relative) and λ (absolute and relative).  Counts are over
+    the scenes where the solver did not fail.
+    """
+    exp = manifest["experiment"]
+    ok = ~cols["failed"].astype(bool)
+    n = int(cols["scene"].size)
+    real = cols["n_real"][ok]
+    sigma = exp.get("sigma")
+    noiseless = exp["scenario"] in ("noise-free", "sideways") and not sigma
+    with np.errstate(invalid="ignore"):
+        near = (cols["err_f"] <= 1e-4) & (cols["err_lambda"] <= 1e-4)
+    failure = ~ok | (~near if noiseless else np.zeros(n, dtype=bool))
+    doc: dict[str, Any] = {
+        "runs": n,
+        "scenario": exp["scenario"],
+        "seed": exp["seed"],
+        "solver": exp["solver"],
+        "real_roots": {str(k): v for k, v in distribution(real).items()},
+        "positive_f": {str(k): v for k, v in distribution(cols["n_positive_f"][ok]).items()},
+        "even_rate": float(np.mean(real % 2 == 0)) if real.size else 0.0,
+        "failure_rate": float(np.mean(failure)) if n else 0.0,
+        "solver_failure_rate": float(np.mean(~ok)) if n else 0.0,
+        "median_log10_error": {
+            "lambda": _median_log10(cols["err_lambda"][ok]),
+            "f": _median_log10(cols["err_f"][ok]),
+        },
+    }
+    scenario = exp["scenario"]
+    if scenario in PAPER:
+        doc["tv_distance"] = {
+            what: tv_distance(
+                {int(k): v for k, v in doc[what].items()}, paper_distribution(scenario, what)
+            )
+            for what in ("real_roots", "positive_f")
+        }
+    if "n_real_exact" in cols:
+        exact = cols["n_real_exact"]
+        good = ok & (exact >= 0)
+        m = int(good.sum())
+        doc["certified"] = {
+            "scenes": m,
+            "msolve_failures": int((exact < 0).sum()),
+            "real_roots": {str(k): v for k, v in distribution(exact[good]).items()},
+            "positive_f": {
+                str(k): v for k, v in distribution(cols["n_positive_f_exact"][good]).items()
+            },
+            "miscount_rate": {
+                "real_roots": float(np.mean(cols["n_real"][good] != exact[good])) if m else 0.0,
+                "positive_f": float(
+                    np.mean(cols["n_positive_f"][good] != cols["n_positive_f_exact"][good])
+                )
+                if m
+                else 0.0,
+            },
+            "exact_even_count": int(np.sum(exact[good] % 2 == 0)),
+            "median_seconds": float(np.median(cols["seconds_exact"][good])) if m else None,
+        }
+    return doc
+
+
+def _fmt(p: float | None) -> str:
+    if p is None:
+        return "—"
+    pct = 100 * p
+    if pct == 0:
+        return "0"
+    if pct >= 10:
+        return f"{pct:.1f}"
+    if pct >= 1:
+        return f"{pct:.2f}"
+    return f"{pct:.3g}"
+
+
+def table_text(doc: dict[str, Any], what: str) -> str:
+    """One table beside the paper's, as aligned text (percentages)."""
+    scenario = doc["scenario"]
+    ours = {int(k): v for k, v in doc[what].items()}
+    paper = paper_distribution(scenario, what) if scenario in PAPER else {}
+    keys = sorted(set(ours) | set(paper))
+    label = "real roots" if what == "real_roots" else "positive f"
+    number = TABLE_NUMBERS.get((scenario, what))
+    head = f"Table {number}" if number else "Table"
+    lines = [
+        f"{head} ({scenario}, {label}; {doc['runs']:,} scenes): "
+        f"TV distance {doc['tv_distance'][what]:.4f}"
+        if paper
+        else f"{label}",
+    ]
+    width = max(6, *(len(_fmt(ours.get(k))) for k in keys)) if keys else 6
+    lines.append(f"  {label:<10} " + " ".join(f"{k:>{width}}" for k in keys))
+    lines.append(f"  {'tropdeg %':<10} " + " ".join(f"{_fmt(ours.get(k)):>{width}}" for k in keys))
+    if paper:
+        lines.append(
+            f"  {'paper %':<10} " + " ".join(f"{_fmt(paper.get(k)):>{width}}" for k in keys)
+        )
+    return "\n".join(lines)
+
+
+def text(doc: dict[str, Any]) -> str:
+    """The report as text: both tables, the rates, and the certified counts."""
+    out = [table_text(doc, "real_roots"), "", table_text(doc, "positive_f"), ""]
+    med = doc["median_log10_error"]
+    out.append(
+        f"even counts {100 * doc['even_rate']:.4f}%   failures {100 * doc['failure_rate']:.4f}%"
+        f" (solver flagged {100 * doc['solver_failure_rate']:.4f}%)   median log10 rel. error"
+        f" λ {med['lambda'] if med['lambda'] is None else round(med['lambda'], 2)},"
+        f" f {med['f'] if med['f'] is None else round(med['f'], 2)}"
+    )
+    cert = doc.get("certified")
+    if cert:
+        mis = cert["miscount_rate"]
+        out.append(
+            f"certified (msolve, exact over Q): {cert['scenes']:,} scenes, miscounts: real roots "
+            f"{100 * mis['real_roots']:.2f}%, positive f {100 * mis['positive_f']:.2f}%; "
+            f"exact even counts {cert['exact_even_count']}; msolve failures "
+            f"{cert['msolve_failures']}; median {cert['median_seconds']:.2f} s per scene"
+        )
+    return "\n".join(out)
