@@ -81,8 +81,10 @@ def test_brute_force_agrees_on_f(config):
     monomials = [m for m, _ in variety.model.sympy_polys()[0].terms()]
     xi = _xi(config, 3)
     expected = brute_force(fan, config, xi, monomials)
-    assert count(fan, config, xi, engine="rational").total == expected
-    assert count(fan, config, xi, engine="batched").total == expected
+    exact, fast = count(fan, config, xi, engine="rational"), count(fan, config, xi)
+    assert exact.engine == "rational"
+    assert fast.engine.startswith("batched") and fast.fallback is None
+    assert exact.total == fast.total == expected
 
 
 # Shifted sets have no exponent 0, so the batched engine keeps w in extra rows of its state
@@ -98,6 +100,7 @@ def test_batched_and_rational_engines_find_the_same_terms(name, config):
     xi = _xi(config, 5)
     fast = count(fan, config, xi, engine="batched")
     exact = count(fan, config, xi, engine="rational")
+    assert fast.engine.startswith("batched") and exact.engine == "rational"
     assert sorted(fast.terms, key=repr) == sorted(exact.terms, key=repr)
 
 
@@ -117,6 +120,7 @@ def test_independent_translates_agree_but_terms_differ():
     fan = tropical_variety("E").fan
     config = radial(1, 1)
     a, b = count(fan, config, _xi(config, 1)), count(fan, config, _xi(config, 2))
+    assert a.engine.startswith("batched") and b.engine.startswith("batched")
     assert a.total == b.total == 76
     assert a.terms != b.terms
 
