@@ -41,8 +41,8 @@ def test_missing_binary_on_path(monkeypatch, tmp_path, fresh_lookup):
 
 def test_renaming_round_trip():
     text = gfan.to_gfan_polys(["a**2 - b*c", "c_1*a"], ["a", "b", "c", "c_1"])
-    assert text == "{x0^2-x1*x2,\nx3*x0}"
-    assert gfan.from_gfan_polys(text, ["a", "b", "c", "c_1"]) == "{a^2-b*c,\nc_1*a}"
+    assert text == "{x0^2-x1*x2,\nx0*x3}"
+    assert gfan.from_gfan_polys(text, ["a", "b", "c", "c_1"]) == "{a^2-b*c,\na*c_1}"
     assert gfan.gfan_ring(3) == "Q[x0,x1,x2]"
     assert gfan.symmetry_block([[1, 0, 2], [0, 2, 1]]) == "{(1,0,2),\n(0,2,1)}"
 

@@ -140,17 +140,18 @@ def _signed(c: int, p: int) -> int:
 
 
 def _model_ideal(model: Model, xs: tuple[str, ...], p: int) -> list[str]:
-    out = []
+    """The model's equations mod p, in M2's names ``xs`` (through the M2 serializer)."""
+    reduced = []
     for poly in model.sympy_polys():
-        terms = []
+        terms = {}
         for exps, c in poly.terms():
             cp = _mod_p(sympy.Rational(c), p)
             if cp:
-                terms.append(_m2_term(_signed(cp, p), _m2_monomial(xs, tuple(exps))))
+                terms[tuple(int(e) for e in exps)] = _signed(cp, p)
         if not terms:
             raise MethodError(f"an equation of model {model.name!r} vanishes mod {p}")
-        out.append(" + ".join(terms).replace("+ -", "- "))
-    return out
+        reduced.append(terms)
+    return macaulay2.polynomials(reduced, xs)
 
 
 def _check_inputs(model: Model, config: Configuration) -> None:
@@ -168,7 +169,7 @@ def _projective_dim(model: Model, p: int, timeout: float | None) -> int:
     xs = tuple(f"x{i}" for i in range(len(model.variables)))
     gens = _model_ideal(model, xs, p) or ["0_R"]
     script = (
-        f"R = ZZ/{p}[{', '.join(xs)}];\n"
+        f"R = ZZ/{int(p)}[{', '.join(macaulay2.ring_names(xs))}];\n"
         f"IX = ideal({', '.join(gens)});\n"
         f'print("{_MARKER} dim=" | toString(dim IX - 1));\n'
     )
@@ -191,7 +192,7 @@ def section_script(
     n1, r = config.n_coordinates, config.r
     xs = tuple(f"x{i}" for i in range(n1))
     ts = tuple(f"t{j + 1}" for j in range(r))
-    variables = [*xs, *ts, *(["w"] if r else [])]
+    variables = list(macaulay2.ring_names([*xs, *ts, *(["w"] if r else [])]))
 
     def coeff() -> int:
         return rng.randrange(1, p)
@@ -202,17 +203,19 @@ def section_script(
     ]
     forms = [" + ".join(_m2_term(coeff(), m) for m in columns) for _ in range(k)]
     normalisation = " + ".join(_m2_term(coeff(), x) for x in xs) + " - 1"
+    # No user string reaches the script: the model is named by its ideal's hash, and the
+    # comments with the user's coordinate and parameter names go through macaulay2.comment.
+    renaming = ", ".join(f"{v}={x}" for v, x in zip(model.variables, xs, strict=True))
+    if r:
+        renaming += "; " + ", ".join(f"{v}={t}" for v, t in zip(config.parameters, ts, strict=True))
     lines = [
-        f"-- tropdeg section count: model {model.name}, r = {r}, N = {config.N}, "
-        f"k = {k} linear forms, seed {seed}, p = {p}",
-        "-- columns: " + ", ".join(config.distorted_names()),
-        f"-- renaming: {', '.join(f'{v}={x}' for v, x in zip(model.variables, xs, strict=True))}"
-        + (
-            f"; {', '.join(f'{v}={t}' for v, t in zip(config.parameters, ts, strict=True))}"
-            if r
-            else ""
+        macaulay2.comment(
+            f"tropdeg section count: ideal sha256 {model.ideal_hash()[:16]}, r = {r}, "
+            f"N = {config.N}, k = {k} linear forms, seed {seed}, p = {p}"
         ),
-        f"kk = ZZ/{p};",
+        macaulay2.comment("columns: " + ", ".join(config.distorted_names())),
+        macaulay2.comment(f"renaming: {renaming}"),
+        f"kk = ZZ/{int(p)};",
         f"R = kk[{', '.join(variables)}, MonomialOrder => GRevLex];",
     ]
     gens = _model_ideal(model, xs, p)
@@ -254,7 +257,7 @@ def section_count(
     _check_inputs(model, config)
     k = _projective_dim(model, p, timeout) + config.r
     script = section_script(model, config, k, seed=seed, prime=p)
-    run = macaulay2.run_script(script, timeout, name=f"section-{model.name}-seed{seed}")
+    run = macaulay2.run_script(script, timeout, name=f"section-seed{int(seed)}")
     fields = macaulay2.parse_marked(run, _MARKER)
     dim, count = int(fields["dim"]), int(fields["count"])
     where = f"model {model.name!r}, seed {seed}, p = {p}"

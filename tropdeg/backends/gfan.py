@@ -11,20 +11,27 @@ Conventions: gfan uses the MAX convention, in_w(f) collects the terms of maximal
 its tropical fans live in R^n with the all-ones vector in the lineality space (``DIM`` and
 ``LINEALITY_DIM`` count that direction).  Variables are renamed to ``x0, x1, ...`` for gfan by
 :func:`gfan_ring` / :func:`to_gfan_polys` and back by :func:`from_gfan_polys`.
+
+Serialisation (the policy of :mod:`tropdeg.backends`): :func:`to_gfan_polys` is the only way a
+user's polynomial reaches gfan; it parses strictly and writes integer coefficients in gfan's
+own variable names.  Vectors and permutations are written from Python integers.  Every run
+has a time limit (:func:`tropdeg.backends.process.default_timeout`).
 """
 
 from __future__ import annotations
 
+import operator
 import re
 import sys
 import sysconfig
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from importlib import util as _importlib_util
 from pathlib import Path
 
-from tropdeg.backends import process
+from tropdeg.backends import polytext, process
 from tropdeg.errors import ToolError
 
 __all__ = [
@@ -37,6 +44,7 @@ __all__ = [
     "initial_forms_pair",
     "krull_dimension",
     "polymake_int",
+    "polys_text",
     "run",
     "run_timed",
     "split_pair",
@@ -167,18 +175,30 @@ def gfan_ring(n: int) -> str:
 
 
 def to_gfan_polys(equations: Sequence[str], variables: Sequence[str]) -> str:
-    """``{p1,\\n p2, ...}`` with ``variables`` renamed as in :func:`gfan_ring`, ``**`` as ``^``."""
-    index = {v: i for i, v in enumerate(variables)}
-    n = len(variables)
+    """gfan's list ``{p1,\n p2, ...}`` of ``equations`` in ``variables``: the one serializer.
 
-    def rename(m: re.Match[str]) -> str:
-        name = m.group(0)
-        if name not in index:
-            raise ToolError(f"unknown variable {name!r} in equation sent to gfan")
-        return gfan_name(index[name], n)
+    Each equation is read by the strict parser :func:`tropdeg.backends.polytext.parse` (so
+    nothing but a polynomial in ``variables`` gets through), scaled by the lcm of its
+    denominators (gfan reads integer coefficients only; the ideal does not change) and
+    written in gfan's names (:func:`gfan_name`).  Anything else raises :class:`ToolError`.
+    """
+    return polys_text([_parse(eq, variables, k) for k, eq in enumerate(equations)], len(variables))
 
-    polys = [_IDENT.sub(rename, eq.replace("**", "^")).replace(" ", "") for eq in equations]
-    return "{" + ",\n".join(polys) + "}"
+
+def _parse(equation: str, variables: Sequence[str], k: int) -> polytext.Terms:
+    try:
+        return polytext.parse(equation, variables)
+    except polytext.PolynomialError as exc:
+        raise ToolError(f"refusing to send equation {k + 1} to gfan: it {exc}") from None
+
+
+def polys_text(polys: Sequence[Mapping[tuple[int, ...], Fraction | int]], n: int) -> str:
+    """gfan's list of polynomials given as ``{exponents: coefficient}`` in n variables."""
+    names = [gfan_name(i, n) for i in range(n)]
+    for p in polys:
+        if any(len(m) != n or min(m, default=0) < 0 for m in p):
+            raise ToolError(f"refusing to send to gfan a monomial not in {n} variables")
+    return "{" + ",\n".join(polytext.to_text(polytext.integer_terms(p), names) for p in polys) + "}"
 
 
 def from_gfan_polys(text: str, variables: Sequence[str]) -> str:
@@ -187,7 +207,10 @@ def from_gfan_polys(text: str, variables: Sequence[str]) -> str:
 
 
 def _vector(w: Sequence[int]) -> str:
-    return "(" + ",".join(str(int(c)) for c in w) + ")"
+    try:
+        return "(" + ",".join(str(operator.index(c)) for c in w) + ")"
+    except TypeError:
+        raise ToolError("refusing to send to gfan a vector that is not of integers") from None
 
 
 def symmetry_block(generators: Sequence[Sequence[int]]) -> str:

@@ -12,19 +12,35 @@ group of M2 is killed before the error propagates.
 
 ``M2 --script FILE`` implies ``--stop --no-debug --silent -q``: no init files are read, and
 the first error ends M2 with a nonzero exit code instead of entering the debugger.
+
+Serialisation (the policy of :mod:`tropdeg.backends`): a script is M2 code that tropdeg
+writes, and no user string is pasted into it.  Polynomials go through :func:`polynomials`
+(strict parsing, integer coefficients, variables renamed ``x0, x1, ...`` or another name list
+of tropdeg's own, checked by :func:`ring_names`); the only free text allowed is a comment
+made by :func:`comment`, which keeps printable ASCII other than ``-`` and ``*`` and writes
+every other character as ``\\uXXXX``, so a comment can never end its line or a block comment.
+The script file's name is tropdeg's own (:func:`tropdeg.backends.process.run_script`).
 """
 
 from __future__ import annotations
 
-from tropdeg.backends import process
+import re
+from collections.abc import Mapping, Sequence
+from fractions import Fraction
+
+from tropdeg.backends import polytext, process
+from tropdeg.errors import ToolError
 
 __all__ = [
     "INSTALL_HINT",
     "M2Run",
     "clear_cache",
+    "comment",
     "engine_name",
     "find_m2",
     "parse_marked",
+    "polynomials",
+    "ring_names",
     "run_script",
     "version",
 ]
@@ -89,3 +105,51 @@ def version() -> str:
 def engine_name() -> str:
     """``"Macaulay2 <version>"``, recorded with every result computed by M2."""
     return f"Macaulay2 {version()}"
+
+
+# --------------------------------------------------------------------------- serialization
+
+_NAME = re.compile(r"[a-z][a-z0-9_]{0,15}")
+_SAFE_COMMENT = re.compile(r"[A-Za-z0-9 _=,;:.()\[\]{}+/^'#<>|!?@%&$~]")
+
+
+def ring_names(names: Sequence[str]) -> tuple[str, ...]:
+    """``names`` if every one is a short lower-case identifier of tropdeg's (``x0``, ``t1``,
+    ``w``), distinct; anything else raises :class:`ToolError` (it would be a user's name)."""
+    out = tuple(names)
+    if len(set(out)) != len(out) or not all(_NAME.fullmatch(v) for v in out):
+        raise ToolError("refusing to send variable names to Macaulay2 that are not tropdeg's")
+    return out
+
+
+def comment(text: str) -> str:
+    """A one-line M2 comment ``-- text``: printable ASCII kept, except ``-`` and ``*`` (which
+    could open or close a block comment), everything else (newlines included) as ``\\uXXXX``."""
+    body = "".join(ch if _SAFE_COMMENT.fullmatch(ch) else f"\\u{ord(ch):04x}" for ch in str(text))
+    return f"-- {body}"
+
+
+def polynomials(
+    polys: Sequence[Mapping[tuple[int, ...], Fraction | int]], names: Sequence[str]
+) -> list[str]:
+    """Each polynomial ``{exponents: coefficient}`` as M2 text in ``names``, scaled to
+    integer coefficients (the ideal does not change)."""
+    checked = ring_names(names)
+    for p in polys:
+        if any(len(m) != len(checked) or min(m, default=0) < 0 for m in p):
+            raise ToolError("refusing to send to Macaulay2 a monomial of the wrong length")
+    return [polytext.to_text(polytext.integer_terms(p), checked) for p in polys]
+
+
+def parse_polynomials(
+    equations: Sequence[str], variables: Sequence[str], names: Sequence[str]
+) -> list[str]:
+    """``equations`` in ``variables`` (user text) as M2 text in ``names``: parsed strictly by
+    :mod:`tropdeg.backends.polytext`, then :func:`polynomials`; refuses anything else."""
+    polys = []
+    for k, eq in enumerate(equations):
+        try:
+            polys.append(polytext.parse(eq, variables))
+        except polytext.PolynomialError as exc:
+            raise ToolError(f"refusing to send equation {k + 1} to Macaulay2: it {exc}") from None
+    return polynomials(polys, names)

@@ -1,14 +1,23 @@
 """What every runner shares: locate a binary once, and run it in a process group of its own.
 
-The runners (:mod:`~tropdeg.backends.gfan`, :mod:`~tropdeg.backends.macaulay2`,
-:mod:`~tropdeg.backends.polymake`) keep their own serialisation and parsing; this module
-holds the mechanics.  A missing binary, a failed start, a non-zero exit or a timeout becomes a
-one-line :class:`~tropdeg.errors.ToolError`; a timeout or a KeyboardInterrupt kills the whole
-process group (the tool and anything it spawned) before the exception propagates.
+The runners (:mod:`~tropdeg.backends.gfan`, :mod:`~tropdeg.backends.macaulay2`, the polymake
+runner of the tests) keep their own serialisation and parsing; this module holds the
+mechanics.  A missing binary, a failed start, a non-zero exit or a timeout becomes a one-line
+:class:`~tropdeg.errors.ToolError`.
+
+Every run has a time limit: the ``timeout`` of the call, else the process-wide default
+(:func:`set_default_timeout`, the CLI's ``--timeout``; else ``$TROPDEG_TIMEOUT``; else
+:data:`DEFAULT_TIMEOUT`).  However a run ends -- normally, by a timeout, by a
+KeyboardInterrupt (SIGINT) or by SIGTERM/SIGHUP -- the tool's whole process group (the tool
+and anything it spawned) is killed before control returns, and the temporary folder of
+:func:`run_script` is removed.  While a tool runs, SIGTERM and SIGHUP are turned into
+:class:`Terminated` (a :class:`SystemExit` with status 128 + signal), so the clean-up runs
+and the process then exits with the conventional status.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -17,11 +26,74 @@ import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from tropdeg.errors import ToolError
+from tropdeg.errors import InternalError, ToolError
+
+DEFAULT_TIMEOUT = 3600.0
+"""Seconds a run of an external tool may take when neither the call nor the CLI sets one."""
+
+_default_timeout: float | None = None
+_SCRIPT_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
+def set_default_timeout(seconds: float | None) -> None:
+    """The time limit of every later run that gives none (``None``: back to the default)."""
+    if seconds is not None and not (seconds > 0):
+        raise ToolError(f"the timeout must be a positive number of seconds, got {seconds}")
+    global _default_timeout
+    _default_timeout = seconds
+
+
+def default_timeout() -> float:
+    """:func:`set_default_timeout`'s value, else ``$TROPDEG_TIMEOUT``, else DEFAULT_TIMEOUT."""
+    if _default_timeout is not None:
+        return _default_timeout
+    env = os.environ.get("TROPDEG_TIMEOUT")
+    if env:
+        try:
+            value = float(env)
+        except ValueError:
+            value = -1.0
+        if not value > 0:
+            raise ToolError(f"TROPDEG_TIMEOUT={env!r} is not a positive number of seconds")
+        return value
+    return DEFAULT_TIMEOUT
+
+
+class Terminated(SystemExit):
+    """SIGTERM or SIGHUP arrived while a tool ran: exit with status 128 + signal, cleaned up."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(128 + signum)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def signals_as_exit() -> Iterator[None]:
+    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` (main thread only).
+
+    So ``finally`` blocks and context managers (killing a tool's process group, removing a
+    temporary folder or file) run before the process exits.  Elsewhere a no-op.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, _frame: object) -> None:
+        raise Terminated(signum)
+
+    previous = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        with contextlib.suppress(ValueError, OSError):  # not the main interpreter
+            previous[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 class Tool:
@@ -89,10 +161,12 @@ class Completed:
 
 
 def _kill(proc: subprocess.Popen[str]) -> None:
+    """Kill the tool's process group (the tool and all it spawned) and reap the tool."""
     try:
         os.killpg(proc.pid, signal.SIGKILL)
     except (ProcessLookupError, PermissionError):
-        proc.kill()
+        if proc.poll() is None:
+            proc.kill()
     proc.wait()
 
 
@@ -110,23 +184,50 @@ def run(
     """Run ``tool args`` (``shown`` is how the command is named in messages).
 
     ``stdin_text`` is fed on stdin (None: no stdin); stderr lines go to ``on_stderr_line`` as
-    they arrive.  A non-zero exit raises ToolError with ``error_line(stderr, stdout)``.
+    they arrive.  A non-zero exit raises ToolError with ``error_line(stderr, stdout)``;
+    after ``timeout`` seconds (default: :func:`default_timeout`) the tool is killed and a
+    ToolError names the limit.  The tool's process group never outlives the call.
     """
     binary = tool.path()
+    limit = default_timeout() if timeout is None else timeout
     cmd = (binary, *args)
     start = time.monotonic()
-    try:
-        proc = subprocess.Popen(
-            cmd,
-            stdin=subprocess.PIPE if stdin_text is not None else subprocess.DEVNULL,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            start_new_session=True,
-            cwd=cwd,
+    with signals_as_exit():
+        try:
+            proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.PIPE if stdin_text is not None else subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                start_new_session=True,
+                cwd=cwd,
+            )
+        except OSError as exc:
+            raise ToolError(f"cannot start {binary}: {exc.strerror}; {tool.install_hint}") from None
+        try:
+            out, err = _communicate(proc, stdin_text, limit, on_stderr_line)
+        except subprocess.TimeoutExpired:
+            raise ToolError(
+                f"'{shown}' timed out after {limit:g} s; give a larger --timeout (or "
+                "TROPDEG_TIMEOUT) if the input is meant to be this large"
+            ) from None
+        finally:
+            _kill(proc)  # the tool and anything it left behind, however the call ends
+    if proc.returncode != 0:
+        raise ToolError(
+            f"'{shown}' failed with exit code {proc.returncode}: {error_line(err, out)}"
         )
-    except OSError as exc:
-        raise ToolError(f"cannot start {binary}: {exc.strerror}; {tool.install_hint}") from None
+    return Completed(cmd, out, err, time.monotonic() - start)
+
+
+def _communicate(
+    proc: subprocess.Popen[str],
+    stdin_text: str | None,
+    timeout: float,
+    on_stderr_line: Callable[[str], None] | None,
+) -> tuple[str, str]:
+    """Feed stdin, collect stdout and stderr (stderr line by line) until the tool exits."""
     out_chunks: list[str] = []
     err_lines: list[str] = []
 
@@ -146,29 +247,18 @@ def run(
         try:
             proc.stdin.write(stdin_text or "")
             proc.stdin.close()
-        except BrokenPipeError:
+        except (BrokenPipeError, ValueError, OSError):
             pass
 
     workers = [pump_out, pump_err] + ([feed] if stdin_text is not None else [])
     threads = [threading.Thread(target=f, daemon=True) for f in workers]
     for t in threads:
         t.start()
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        _kill(proc)
-        raise ToolError(f"'{shown}' timed out after {timeout} s") from None
-    except KeyboardInterrupt:
-        _kill(proc)
-        raise
+    proc.wait(timeout=timeout)
+    _kill(proc)  # a straggler holding the pipes open would block the joins
     for t in threads:
         t.join()
-    out, err = "".join(out_chunks), "".join(err_lines)
-    if proc.returncode != 0:
-        raise ToolError(
-            f"'{shown}' failed with exit code {proc.returncode}: {error_line(err, out)}"
-        )
-    return Completed(cmd, out, err, time.monotonic() - start)
+    return "".join(out_chunks), "".join(err_lines)
 
 
 def run_script(
@@ -180,8 +270,17 @@ def run_script(
     timeout: float | None,
     error_line: Callable[[str, str], str],
 ) -> Completed:
-    """Write ``script`` to a temporary folder and run ``tool --script FILE`` there."""
-    with tempfile.TemporaryDirectory(prefix=f"tropdeg-{tool.executable}-") as tmp:
+    """Write ``script`` to a temporary folder and run ``tool --script FILE`` there.
+
+    ``name`` names the file and must be tropdeg's own (letters, digits, ``_``, ``-``): no
+    user string becomes a path.  The folder is removed however the run ends.
+    """
+    if not _SCRIPT_NAME.fullmatch(name) or not re.fullmatch(r"\.[a-z0-9]{1,4}", suffix):
+        raise InternalError(f"unsafe script file name {name + suffix!r}")
+    with (
+        signals_as_exit(),
+        tempfile.TemporaryDirectory(prefix=f"tropdeg-{tool.executable}-") as tmp,
+    ):
         path = Path(tmp) / f"{name}{suffix}"
         path.write_text(script, encoding="utf-8")
         done = run(

@@ -143,13 +143,15 @@ def _check_set(coord: str, vectors: object, r: int, hint: str = "") -> tuple[Vec
             f"{_fmt_vector([[0] * r])}, or leave {coord} out"
         )
     out: list[Vector] = []
+    seen: set[Vector] = set()  # a set: the check is linear in the number of vectors
     for vec in vectors:
         checked = _check_vector(coord, vec, r, hint)
-        if checked in out:
+        if checked in seen:
             raise ConfigError(
                 f"the set of {coord} lists the exponent {_fmt_vector(list(checked))} twice; "
                 "give each monomial once"
             )
+        seen.add(checked)
         out.append(checked)
     return tuple(out)
 
@@ -197,6 +199,7 @@ class Configuration:
         if not coords:
             raise ConfigError("a configuration needs at least one model coordinate")
         params = _check_names(self.parameters, "parameter")
+        _check_size(len(params), self.sets)
         clash = sorted(set(coords) & set(params))
         if clash:
             raise ConfigError(
@@ -452,6 +455,23 @@ class Configuration:
         return f"{head}: {', '.join(parts)}" if parts else f"{head}: no distortion"
 
 
+def _check_size(r: int, sets: object) -> None:
+    """The documented limits: r <= MAX_PARAMETERS and N + 1 <= MAX_COORDINATES vectors."""
+    if r > MAX_PARAMETERS:
+        raise ConfigError(
+            f"the configuration has {r} parameters; tropdeg handles at most {MAX_PARAMETERS}"
+        )
+    if isinstance(sets, Mapping):
+        sets = list(sets.values())
+    if isinstance(sets, Sequence) and not isinstance(sets, str):
+        total = sum(len(s) for s in sets if isinstance(s, Sequence) and not isinstance(s, str))
+        if total > MAX_COORDINATES:
+            raise ConfigError(
+                f"the sets list {total} exponent vectors; tropdeg handles at most "
+                f"{MAX_COORDINATES} coordinates of X_[u]"
+            )
+
+
 def _check_shift(vector: object, r: int) -> Vector:
     if isinstance(vector, str) or not isinstance(vector, Sequence) or len(vector) != r:
         raise ConfigError(f"shift {_fmt_vector(vector)} must be a list of {r} integers")
@@ -504,6 +524,10 @@ def parse_configuration(obj: object, coordinates: Sequence[str]) -> Configuratio
 
 # The most coordinates X_[u] may have (N + 1): each is a row of every matrix A_σ.
 MAX_COORDINATES = 100_000
+# The most distortion parameters r.
+MAX_PARAMETERS = 100
+# The most distortion terms per camera of radial(): K = 10 already has r = 20, N + 1 = 169.
+MAX_RADIAL_TERMS = 10
 
 
 def _parse_u(u: object, params: tuple[str, ...] | None, coords: tuple[str, ...]) -> Configuration:
@@ -545,6 +569,7 @@ def _parse_sets(
         raise ConfigError(
             "'sets' must be an object mapping coordinate names to lists of exponent vectors"
         )
+    _check_size(len(params) if params is not None else 0, sets)
     for name in sets:
         if name not in coords:
             raise ConfigError(
@@ -630,6 +655,11 @@ def radial(left: int, right: int, shared: bool = False) -> Configuration:
                 f"radial {name}={value!r} is invalid; the number of distortion terms per "
                 "camera must be a nonnegative integer"
             )
+    if max(left, right) > MAX_RADIAL_TERMS:
+        raise ConfigError(
+            f"radial distortion with {max(left, right)} terms per camera is beyond the limit of "
+            f"{MAX_RADIAL_TERMS} (K terms give 2K parameters and (K+1)^2 monomials in x33)"
+        )
     if shared and left != right:
         raise ConfigError(
             f"shared radial distortion needs left == right, got left={left}, right={right}; "

@@ -18,8 +18,14 @@ Built-in models (:func:`builtin_model`):
 
 User models (:func:`load_model`) are JSON files
 ``{"name": ..., "variables": [...], "equations": [...]}`` with optional ``dim``, ``degree``,
-``description``; equations are homogeneous polynomials with rational coefficients, written with
-``^`` or ``**``.
+``description`` and ``provenance`` (an object); any other key is an error.  Equations are
+homogeneous polynomials with rational coefficients, written with ``^`` or ``**``, and read by
+the strict parser :mod:`tropdeg.backends.polytext` (never evaluated).  Limits, each a one-line
+:class:`~tropdeg.errors.ModelError`: at most :data:`MAX_VARIABLES` variables and
+:data:`MAX_EQUATIONS` equations, names of at most :data:`MAX_NAME` characters, exponents and
+degrees at most :data:`tropdeg.backends.polytext.MAX_DEGREE`, at most
+:data:`tropdeg.backends.polytext.MAX_TERMS` terms per equation.  A declared ``dim`` is checked
+against trop(X) (:meth:`Model.check_declared`), a declared ``degree`` against the engine.
 """
 
 from __future__ import annotations
@@ -31,7 +37,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from tokenize import TokenError
 from typing import TYPE_CHECKING, Any
 
 from tropdeg.errors import ModelError
@@ -56,7 +61,15 @@ BUILTIN_NAMES: tuple[str, ...] = ("F", "E", "G", "Gp", "Gpp", "P8")
 _ALIASES = {"G'": "Gp", "G''": "Gpp"}
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_ALLOWED = re.compile(r"[A-Za-z0-9_+\-*/^().\s]*")
+
+MAX_VARIABLES = 1_000
+"""The most variables a user model may have."""
+MAX_EQUATIONS = 10_000
+"""The most equations a user model may have."""
+MAX_NAME = 200
+"""The most characters of a model name and of a variable name."""
+MODEL_KEYS = ("name", "variables", "equations", "dim", "degree", "description", "provenance")
+"""The keys a model file may have."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +104,19 @@ class Model:
         gens = self.symbols()
         return tuple(_to_poly(eq, self.variables, gens) for eq in self.equations)
 
+    def check_declared(self, *, dim: int | None = None, degree: int | None = None) -> None:
+        """Raise a one-line :class:`ModelError` if the declared ``dim`` or ``degree`` differs
+        from the one computed (trop(X)'s dimension, the engine's deg X); ``None``: unknown."""
+        for key, declared, computed, source in (
+            ("dim", self.dim, dim, "trop(X) has dimension"),
+            ("degree", self.degree, degree, "trop(X) gives degree"),
+        ):
+            if declared is not None and computed is not None and declared != computed:
+                raise ModelError(
+                    f"the model file of {self.name!r} declares {key} {declared}, but {source} "
+                    f'{computed}; correct or remove its "{key}"'
+                )
+
     def canonical_form(self) -> dict[str, Any]:
         """Variables plus the expanded equations as sorted term lists, sorted.
 
@@ -124,49 +150,33 @@ class Model:
 # --------------------------------------------------------------------------- parsing
 
 
+def _shown(text: object, limit: int = 60) -> str:
+    """``repr(text)``, cut to ``limit`` characters: one line, whatever the text holds."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[: limit - 4] + "...'"
+
+
 def _to_poly(text: str, variables: tuple[str, ...], gens: tuple[sympy.Symbol, ...]) -> sympy.Poly:
-    """Parse one equation string into a sympy Poly over QQ, raising one-line ModelErrors."""
+    """Parse one equation string into a sympy Poly over QQ, raising one-line ModelErrors.
+
+    The text is read by :func:`tropdeg.backends.polytext.parse` (a strict grammar with
+    limits), never evaluated; sympy only receives the terms.
+    """
     import sympy
 
+    from tropdeg.backends import polytext
+
     if not isinstance(text, str) or not text.strip():
-        raise ModelError(f"equation {text!r} is not a nonempty string")
-    if not _ALLOWED.fullmatch(text):
-        bad = sorted(set(re.sub(r"[A-Za-z0-9_+\-*/^().\s]", "", text)))
-        raise ModelError(f"equation {text!r} contains unsupported characters {''.join(bad)!r}")
-    known = set(variables)
-    unknown = sorted({t for t in _IDENT.findall(text) if t not in known})
-    if unknown:
-        raise ModelError(f"equation {text!r} uses unknown variable(s) {', '.join(unknown)}")
-    local = dict(zip(variables, gens, strict=True))
+        raise ModelError(f"equation {_shown(text)} is not a nonempty string")
     try:
-        expr = sympy.parse_expr(
-            text.replace("^", "**"),
-            local_dict=local,
-            global_dict={
-                "Integer": sympy.Integer,
-                "Rational": sympy.Rational,
-                "Float": sympy.Float,
-                "Symbol": sympy.Symbol,
-            },
-        )
-    except (
-        SyntaxError,
-        TokenError,
-        TypeError,
-        ValueError,
-        ZeroDivisionError,
-        sympy.SympifyError,
-    ) as exc:
-        raise ModelError(f"cannot parse equation {text!r}: {exc.__class__.__name__}") from None
-    if not isinstance(expr, sympy.Expr):
-        raise ModelError(f"equation {text!r} is not a polynomial")
-    if expr.atoms(sympy.Float):
-        raise ModelError(f"equation {text!r} has a float coefficient; write rationals like 1/2")
-    try:
-        poly = sympy.Poly(sympy.expand(expr), *gens, domain="QQ")
-    except (sympy.PolynomialError, sympy.CoercionFailed, ValueError):
-        raise ModelError(f"equation {text!r} is not a polynomial in the variables") from None
-    return poly
+        terms = polytext.parse(text, variables)
+    except polytext.PolynomialError as exc:
+        raise ModelError(f"equation {_shown(text)} {exc}") from None
+    return sympy.Poly.from_dict(
+        {m: sympy.Rational(c.numerator, c.denominator) for m, c in terms.items()} or {},
+        *gens,
+        domain="QQ",
+    )
 
 
 def model_from_equations(
@@ -187,17 +197,41 @@ def model_from_equations(
     """
     if not isinstance(name, str) or not name:
         raise ModelError("model name must be a nonempty string")
+    if len(name) > MAX_NAME or not name.isprintable():
+        raise ModelError(
+            f"model name {_shown(name)} must be one line of printable text of at most "
+            f"{MAX_NAME} characters"
+        )
     if not isinstance(variables, list | tuple) or not variables:
         raise ModelError(f"model {name!r}: 'variables' must be a nonempty list of names")
+    if len(variables) > MAX_VARIABLES:
+        raise ModelError(
+            f"model {name!r} has {len(variables)} variables; tropdeg handles at most "
+            f"{MAX_VARIABLES}"
+        )
     seen: set[str] = set()
     for v in variables:
-        if not isinstance(v, str) or not _IDENT.fullmatch(v):
-            raise ModelError(f"model {name!r}: bad variable name {v!r}")
+        if not isinstance(v, str) or len(v) > MAX_NAME or not _IDENT.fullmatch(v):
+            raise ModelError(
+                f"model {name!r}: bad variable name {_shown(v)}; use letters, digits and _"
+            )
         if v in seen:
             raise ModelError(f"model {name!r}: duplicate variable {v!r}")
         seen.add(v)
     if not isinstance(equations, list | tuple):
         raise ModelError(f"model {name!r}: 'equations' must be a list of strings")
+    if len(equations) > MAX_EQUATIONS:
+        raise ModelError(
+            f"model {name!r} has {len(equations)} equations; tropdeg handles at most "
+            f"{MAX_EQUATIONS}"
+        )
+    if not isinstance(description, str):
+        raise ModelError(f"model {name!r}: 'description' must be a string")
+    if provenance is not None and not _is_json_object(provenance):
+        raise ModelError(
+            f"model {name!r}: 'provenance' must be a JSON object such as "
+            '{"source": "derived by hand"}, not ' + type(provenance).__name__
+        )
     vars_t = tuple(variables)
     import sympy
 
@@ -206,12 +240,12 @@ def model_from_equations(
     for eq in equations:
         poly = _to_poly(eq, vars_t, gens)
         if poly.is_zero:
-            raise ModelError(f"model {name!r}: equation {eq!r} is zero")
+            raise ModelError(f"model {name!r}: equation {_shown(eq)} is zero")
         if poly.total_degree() == 0:
-            raise ModelError(f"model {name!r}: equation {eq!r} is a nonzero constant")
+            raise ModelError(f"model {name!r}: equation {_shown(eq)} is a nonzero constant")
         if not poly.is_homogeneous:
             raise ModelError(
-                f"model {name!r}: equation {eq!r} is not homogeneous; give homogeneous "
+                f"model {name!r}: equation {_shown(eq)} is not homogeneous; give homogeneous "
                 "equations of a projective variety (homogenize with a new variable)"
             )
         stored.append(str(poly.as_expr()))
@@ -219,6 +253,23 @@ def model_from_equations(
         if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 0):
             raise ModelError(f"model {name!r}: {key!r} must be a nonnegative integer or null")
     return Model(name, vars_t, tuple(stored), dim, degree, description, dict(provenance or {}))
+
+
+def _is_json_object(value: object, depth: int = 0) -> bool:
+    """A dict with string keys whose values are JSON values (bounded nesting)."""
+    if depth > 20:
+        return False
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _is_json_value(v, depth) for k, v in value.items())
+    return False
+
+
+def _is_json_value(value: object, depth: int) -> bool:
+    if value is None or isinstance(value, str | int | float | bool):
+        return True
+    if isinstance(value, list | tuple):
+        return all(_is_json_value(v, depth + 1) for v in value)
+    return _is_json_object(value, depth + 1)
 
 
 def load_model(spec: str | Path) -> Model:
@@ -240,6 +291,12 @@ def load_model(spec: str | Path) -> Model:
 def _model_from_dict(data: Any, where: str) -> Model:
     if not isinstance(data, dict):
         raise ModelError(f"{where}: model file must hold a JSON object")
+    unknown = [k for k in data if k not in MODEL_KEYS]
+    if unknown:
+        raise ModelError(
+            f"{where}: unknown key {_shown(unknown[0])} in the model file; allowed keys: "
+            f"{', '.join(MODEL_KEYS)}"
+        )
     missing = [k for k in ("name", "variables", "equations") if k not in data]
     if missing:
         raise ModelError(f"{where}: missing key(s) {', '.join(missing)}")
@@ -251,7 +308,7 @@ def _model_from_dict(data: Any, where: str) -> Model:
             dim=data.get("dim"),
             degree=data.get("degree"),
             description=data.get("description", ""),
-            provenance=data.get("provenance") or {"source": where},
+            provenance=data.get("provenance", {"source": where}),
         )
     except ModelError as exc:
         raise ModelError(f"{where}: {exc}") from None
