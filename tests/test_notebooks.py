@@ -16,8 +16,9 @@ NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
 
 @pytest.mark.gfan
-@pytest.mark.parametrize("name", ["01-tables", "02-chambers", "03-your-model"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in NOTEBOOKS.glob("*.ipynb")))
 def test_notebook_runs(name, tmp_path):
+    """Every notebook runs top to bottom and ends by printing 'notebook ran in'."""
     src = NOTEBOOKS / f"{name}.ipynb"
     # run a copy in notebooks/'s sibling layout so that ../docs/chambers.png goes to tmp_path
     work = tmp_path / "notebooks"
