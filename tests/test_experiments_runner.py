@@ -224,3 +224,98 @@ def test_unreachable_scheduler(tmp_path: Path) -> None:
     with pytest.raises(ExperimentError, match="cannot reach"):
         runner.run(small(), out, scheduler="tcp://127.0.0.1:9", progress=False, connect_timeout=1)
     assert _bytes(out) == before
+
+
+def test_certified_run_compares_with_the_float_side(tmp_path: Path) -> None:
+    pytest.importorskip("flint")
+    from tropdeg.backends import msolve
+    from tropdeg.errors import ToolError
+
+    try:
+        msolve.MSOLVE.path()
+    except ToolError:
+        pytest.skip("msolve not installed")
+    exp = small(runs=2, chunk_size=1, certify=True)
+    out = runner.run(exp, tmp_path / "c.parquet", workers=1, progress=False)
+    manifest, cols = runner.load(out)
+    assert set(cols) == {"scene", "f", "lam", *runner.CERTIFIED_COLUMNS}
+    assert np.all(cols["n_real_exact"] % 2 == 1)
+    fl = runner.float_side(manifest)
+    np.testing.assert_array_equal(fl["scene"], cols["scene"])
+    doc = report.summary(manifest, cols, fl)
+    cert = doc["certified"]
+    wrong = np.mean(fl["n_real"][~fl["failed"]] != cols["n_real_exact"][~fl["failed"]])
+    assert cert["miscount_rate"]["real_roots"] == pytest.approx(wrong)
+    assert cert["scenes"] == 2
+    assert "exact %" in report.text(doc)
+
+
+def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    from tropdeg.cli import main
+
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_cli_run_and_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "r.parquet"
+    base = [
+        "experiment",
+        "realroots",
+        "--solver",
+        SOLVER,
+        "--scenario",
+        "noise-free",
+        "--seed",
+        "3",
+        "--chunk-size",
+        "10",
+        "--workers",
+        "1",
+        "--quiet",
+    ]
+    code, text, _ = _cli([*base, "--runs", "45", "--out", str(out), "--json"], capsys)
+    assert code == 0
+    doc = json.loads(text)
+    assert doc["runs"] == 45
+    assert set(doc) >= {
+        "runs",
+        "real_roots",
+        "positive_f",
+        "even_rate",
+        "failure_rate",
+        "median_log10_error",
+    }
+    code, again, _ = _cli(["experiment", "report", str(out), "--json"], capsys)
+    assert code == 0 and json.loads(again) == doc
+    before = out.read_bytes()
+    for bad, match in [
+        (["--runs", "0", "--out", str(out)], "runs must be a positive integer"),
+        (["--runs", "-3", "--out", str(out)], "runs must be a positive integer"),
+        (["--runs", "45", "--out", str(tmp_path / "no" / "r.parquet")], "does not exist"),
+        (
+            [
+                "--runs",
+                "45",
+                "--out",
+                str(out),
+                "--scheduler",
+                "tcp://127.0.0.1:9",
+                "--connect-timeout",
+                "1",
+            ],
+            "cannot reach the Dask scheduler",
+        ),
+        (["--runs", "46", "--out", str(out)], "another experiment"),
+    ]:
+        code, _, err = _cli([*base, *bad], capsys)
+        assert code == 2, bad
+        assert err.count("\n") == 1 and match in err, err
+    code, _, err = _cli(
+        [*base[:5], "sideways-ish", *base[6:], "--runs", "5", "--out", str(out)], capsys
+    )
+    assert code == 2 and "unknown scenario" in err and err.count("\n") == 1
+    assert out.read_bytes() == before
+    code, _, err = _cli(["experiment", "report", str(tmp_path / "none.parquet")], capsys)
+    assert code == 2 and "no results file" in err

@@ -73,12 +73,25 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also count real roots exactly with msolve (about 1.5 s per scene)",
     )
+    q.add_argument(
+        "--refine",
+        type=_int,
+        default=0,
+        help="Gauss-Newton steps after the eigenvectors (default 0, as the paper's solver)",
+    )
     q.add_argument("--workers", type=_int, default=None, help="local processes")
     q.add_argument(
         "--scheduler",
         default=None,
         metavar="ADDRESS",
         help="a Dask scheduler, e.g. tcp://host:8786 (default: local processes)",
+    )
+    q.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=10.0,
+        metavar="SECONDS",
+        help="how long to try to reach the scheduler (default 10)",
     )
     q.add_argument("--quiet", action="store_true", help="no progress line")
     q.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -115,22 +128,26 @@ def cmd_realroots(args: argparse.Namespace) -> int:
         chunk_size=chunk,
         sigma=args.sigma,
         certify=args.certify,
+        refine=args.refine,
     )
     runner.check_output_path(args.out)
     start = time.monotonic()
     out = runner.run(
-        exp, args.out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet
+        exp,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+        connect_timeout=args.connect_timeout,
     )
     if not args.quiet:
         say(f"  {args.out}: {exp.runs:,} scenes, {time.monotonic() - start:.1f} s this session")
-    manifest, cols = runner.load(out)
-    _print(args, report.summary(manifest, cols))
+    _print(args, report.load_summary(str(out)))
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from tropdeg.experiments import report, runner
+    from tropdeg.experiments import report
 
-    manifest, cols = runner.load(args.results)
-    _print(args, report.summary(manifest, cols))
+    _print(args, report.load_summary(args.results))
     return 0

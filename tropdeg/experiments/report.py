@@ -119,6 +119,9 @@ PAPER: dict[str, dict[str, dict[int, float]]] = {
         ),
     },
 }
+NEAR = 1e-4
+"""A noise-free scene fails if no real solution is this near the truth (see summary)."""
+
 TABLE_NUMBERS = {
     ("noise-free", "real_roots"): 5,
     ("noise-free", "positive_f"): 6,
@@ -159,27 +162,51 @@ def _median_log10(err: np.ndarray) -> float | None:
     return float(np.median(np.log10(np.maximum(err, 1e-17))))
 
 
-def summary(manifest: dict[str, Any], cols: dict[str, np.ndarray]) -> dict[str, Any]:
+def summary(
+    manifest: dict[str, Any],
+    cols: dict[str, np.ndarray],
+    float_cols: dict[str, np.ndarray] | None = None,
+    float_error: str | None = None,
+) -> dict[str, Any]:
     """The ``--json`` document of a results file (see the module docstring).
 
     ``failure_rate``: the solver flagged a failure, or (σ = 0) no real solution lies within
-    1e-4 of the truth in both f (relative) and λ (absolute and relative).  Counts are over
-    the scenes where the solver did not fail.
+    1e-4 of the truth in both f (relative error) and λ (absolute error: λ ∈ [−0.7, 0] is
+    dimensionless, and its relative error is inflated near λ = 0).  Counts are over the scenes
+    where the solver did not fail.  For a certified file, ``cols`` holds the exact counts
+    and ``float_cols`` the floating-point solver's on the same rounded scenes (None, with
+    ``float_error`` saying why, when the solver is not available).
     """
     exp = manifest["experiment"]
+    certified_run = "n_real_exact" in cols
+    fl = float_cols if certified_run else cols
+    doc: dict[str, Any] = {
+        "runs": int(cols["scene"].size),
+        "scenario": exp["scenario"],
+        "seed": exp["seed"],
+        "solver": exp["solver"],
+        "sigma_pixels": exp.get("sigma"),
+    }
+    if fl is not None:
+        doc.update(_float_summary(exp, fl))
+    else:
+        doc["float_unavailable"] = float_error or "no floating-point results"
+    if certified_run:
+        doc["certified"] = _certified_summary(cols, fl)
+    return doc
+
+
+def _float_summary(exp: dict[str, Any], cols: dict[str, np.ndarray]) -> dict[str, Any]:
     ok = ~cols["failed"].astype(bool)
     n = int(cols["scene"].size)
     real = cols["n_real"][ok]
     sigma = exp.get("sigma")
     noiseless = exp["scenario"] in ("noise-free", "sideways") and not sigma
     with np.errstate(invalid="ignore"):
-        near = (cols["err_f"] <= 1e-4) & (cols["err_lambda"] <= 1e-4)
+        abs_lambda = cols["err_lambda"] * np.abs(cols["lam"])
+        near = (cols["err_f"] <= NEAR) & (abs_lambda <= NEAR)
     failure = ~ok | (~near if noiseless else np.zeros(n, dtype=bool))
     doc: dict[str, Any] = {
-        "runs": n,
-        "scenario": exp["scenario"],
-        "seed": exp["seed"],
-        "solver": exp["solver"],
         "real_roots": {str(k): v for k, v in distribution(real).items()},
         "positive_f": {str(k): v for k, v in distribution(cols["n_positive_f"][ok]).items()},
         "even_rate": float(np.mean(real % 2 == 0)) if real.size else 0.0,
@@ -191,36 +218,64 @@ def summary(manifest: dict[str, Any], cols: dict[str, np.ndarray]) -> dict[str, 
         },
     }
     scenario = exp["scenario"]
-    if scenario in PAPER:
+    if scenario in PAPER and not exp.get("certify"):
         doc["tv_distance"] = {
             what: tv_distance(
                 {int(k): v for k, v in doc[what].items()}, paper_distribution(scenario, what)
             )
             for what in ("real_roots", "positive_f")
         }
-    if "n_real_exact" in cols:
-        exact = cols["n_real_exact"]
-        good = ok & (exact >= 0)
-        m = int(good.sum())
-        doc["certified"] = {
-            "scenes": m,
-            "msolve_failures": int((exact < 0).sum()),
-            "real_roots": {str(k): v for k, v in distribution(exact[good]).items()},
-            "positive_f": {
-                str(k): v for k, v in distribution(cols["n_positive_f_exact"][good]).items()
-            },
-            "miscount_rate": {
-                "real_roots": float(np.mean(cols["n_real"][good] != exact[good])) if m else 0.0,
-                "positive_f": float(
-                    np.mean(cols["n_positive_f"][good] != cols["n_positive_f_exact"][good])
-                )
-                if m
-                else 0.0,
-            },
-            "exact_even_count": int(np.sum(exact[good] % 2 == 0)),
-            "median_seconds": float(np.median(cols["seconds_exact"][good])) if m else None,
-        }
     return doc
+
+
+def _certified_summary(
+    cols: dict[str, np.ndarray], fl: dict[str, np.ndarray] | None
+) -> dict[str, Any]:
+    exact = cols["n_real_exact"]
+    good = exact >= 0
+    out: dict[str, Any] = {
+        "scenes": int(good.sum()),
+        "msolve_failures": int((~good).sum()),
+        "real_roots": {str(k): v for k, v in distribution(exact[good]).items()},
+        "positive_f": {
+            str(k): v for k, v in distribution(cols["n_positive_f_exact"][good]).items()
+        },
+        "exact_even_count": int(np.sum(exact[good] % 2 == 0)),
+        "median_seconds": float(np.median(cols["seconds_exact"][good])) if good.any() else None,
+    }
+    if fl is not None:
+        if not np.array_equal(fl["scene"], cols["scene"]):
+            raise ValueError("the floating-point and exact columns are not of the same scenes")
+        both = good & ~fl["failed"].astype(bool)
+        m = int(both.sum())
+        wrong_real = fl["n_real"][both] != exact[both]
+        wrong_f = fl["n_positive_f"][both] != cols["n_positive_f_exact"][both]
+        out["compared"] = m
+        out["miscount_rate"] = {
+            "real_roots": float(np.mean(wrong_real)) if m else 0.0,
+            "positive_f": float(np.mean(wrong_f)) if m else 0.0,
+        }
+        out["miscount_signed"] = {
+            "float_more_real": int(np.sum(fl["n_real"][both] > exact[both])),
+            "float_fewer_real": int(np.sum(fl["n_real"][both] < exact[both])),
+        }
+    return out
+
+
+def load_summary(path: str) -> dict[str, Any]:
+    """:func:`summary` of a results file; for a certified file it solves the same rounded
+    scenes in floating point first (a fraction of a second per thousand scenes)."""
+    from tropdeg.errors import TropdegError
+    from tropdeg.experiments import runner
+
+    manifest, cols = runner.load(path)
+    if "n_real_exact" not in cols:
+        return summary(manifest, cols)
+    try:
+        fl = runner.float_side(manifest)
+    except TropdegError as exc:
+        return summary(manifest, cols, None, str(exc))
+    return summary(manifest, cols, fl)
 
 
 def _fmt(p: float | None) -> str:
@@ -236,24 +291,23 @@ def _fmt(p: float | None) -> str:
     return f"{pct:.3g}"
 
 
-def table_text(doc: dict[str, Any], what: str) -> str:
+def table_text(doc: dict[str, Any], what: str, label: str = "tropdeg %") -> str:
     """One table beside the paper's, as aligned text (percentages)."""
     scenario = doc["scenario"]
     ours = {int(k): v for k, v in doc[what].items()}
     paper = paper_distribution(scenario, what) if scenario in PAPER else {}
     keys = sorted(set(ours) | set(paper))
-    label = "real roots" if what == "real_roots" else "positive f"
+    name = "real roots" if what == "real_roots" else "positive f"
     number = TABLE_NUMBERS.get((scenario, what))
     head = f"Table {number}" if number else "Table"
+    tv = tv_distance(ours, paper) if paper else None
     lines = [
-        f"{head} ({scenario}, {label}; {doc['runs']:,} scenes): "
-        f"TV distance {doc['tv_distance'][what]:.4f}"
-        if paper
-        else f"{label}",
+        f"{head} ({scenario}, {name}; {label.split()[0]} on {doc['runs']:,} scenes)"
+        + (f": TV distance {tv:.4f}" if tv is not None else "")
     ]
     width = max(6, *(len(_fmt(ours.get(k))) for k in keys)) if keys else 6
-    lines.append(f"  {label:<10} " + " ".join(f"{k:>{width}}" for k in keys))
-    lines.append(f"  {'tropdeg %':<10} " + " ".join(f"{_fmt(ours.get(k)):>{width}}" for k in keys))
+    lines.append(f"  {name:<10} " + " ".join(f"{k:>{width}}" for k in keys))
+    lines.append(f"  {label:<10} " + " ".join(f"{_fmt(ours.get(k)):>{width}}" for k in keys))
     if paper:
         lines.append(
             f"  {'paper %':<10} " + " ".join(f"{_fmt(paper.get(k)):>{width}}" for k in keys)
@@ -263,6 +317,33 @@ def table_text(doc: dict[str, Any], what: str) -> str:
 
 def text(doc: dict[str, Any]) -> str:
     """The report as text: both tables, the rates, and the certified counts."""
+    out: list[str] = []
+    if "float_unavailable" in doc:
+        out.append(f"floating-point side unavailable: {doc['float_unavailable']}")
+    else:
+        out += _float_text(doc)
+    cert = doc.get("certified")
+    if cert:
+        line = (
+            f"certified (msolve, exact over Q): {cert['scenes']:,} scenes; exact even counts "
+            f"{cert['exact_even_count']}; msolve failures {cert['msolve_failures']}; median "
+            f"{cert['median_seconds']:.2f} s per scene"
+        )
+        if "miscount_rate" in cert:
+            mis = cert["miscount_rate"]
+            line += (
+                f"; floating-point miscounts: real roots {100 * mis['real_roots']:.2f}%, "
+                f"positive f {100 * mis['positive_f']:.2f}%"
+            )
+        out.append(line)
+        for what in ("real_roots", "positive_f"):
+            out.append(
+                table_text({**doc, what: cert[what], "runs": cert["scenes"]}, what, "exact %")
+            )
+    return "\n".join(out)
+
+
+def _float_text(doc: dict[str, Any]) -> list[str]:
     out = [table_text(doc, "real_roots"), "", table_text(doc, "positive_f"), ""]
     med = doc["median_log10_error"]
     out.append(
@@ -271,13 +352,4 @@ def text(doc: dict[str, Any]) -> str:
         f" λ {med['lambda'] if med['lambda'] is None else round(med['lambda'], 2)},"
         f" f {med['f'] if med['f'] is None else round(med['f'], 2)}"
     )
-    cert = doc.get("certified")
-    if cert:
-        mis = cert["miscount_rate"]
-        out.append(
-            f"certified (msolve, exact over Q): {cert['scenes']:,} scenes, miscounts: real roots "
-            f"{100 * mis['real_roots']:.2f}%, positive f {100 * mis['positive_f']:.2f}%; "
-            f"exact even counts {cert['exact_even_count']}; msolve failures "
-            f"{cert['msolve_failures']}; median {cert['median_seconds']:.2f} s per scene"
-        )
-    return "\n".join(out)
+    return out

@@ -68,8 +68,6 @@ CERTIFIED_COLUMNS: dict[str, str] = {
 """The extra columns of a certified experiment (−1: msolve failed for that scene)."""
 
 MINIMAL_POINTS = 7
-NEAR = 1e-4
-"""A noise-free scene fails when no real solution has |Δf|/f and |Δλ| within 1e-4."""
 
 
 @dataclass(frozen=True)
@@ -84,6 +82,7 @@ class Experiment:
     sigma: float | None = None
     certify: bool = False
     msolve_timeout: float = 120.0
+    refine: int = 0
 
     def __post_init__(self) -> None:
         if self.scenario not in scene_mod.SCENARIOS:
@@ -99,6 +98,8 @@ class Experiment:
                 )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ExperimentError(f"the seed must be an integer ≥ 0, not {self.seed!r}")
+        if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 0:
+            raise ExperimentError(f"refine must be an integer ≥ 0, not {self.refine!r}")
         if self.sigma is not None and (not np.isfinite(self.sigma) or self.sigma < 0):
             raise ExperimentError(f"σ must be a finite number ≥ 0 pixels, not {self.sigma!r}")
 
@@ -157,15 +158,15 @@ def load_solver(name: str) -> Any:
     return solver
 
 
-def solve_batch(solver: Any, pairs: np.ndarray) -> Solutions:
+def solve_batch(solver: Any, pairs: np.ndarray, refine: int = 0) -> Solutions:
     """Run ``solver.solve_batch`` on (B, 7, 2, 2) pairs and normalise what comes back.
 
     The solver's result (``tropdeg.solvers.BatchSolutions``) has ``X`` (B, S, 3, 3),
     ``lam`` (B, S, r) or (B, S), ``real`` (B, S) and ``failed`` (B,).
     """
     try:
-        result = solver.solve_batch(pairs, residuals=False)
-    except TypeError:
+        result = solver.solve_batch(pairs, residuals=False, refine=refine)
+    except TypeError:  # a solver without these options
         result = solver.solve_batch(pairs)
     x = np.asarray(result.X)
     lam = np.asarray(result.lam)
@@ -208,43 +209,74 @@ def count_solutions(sol: Solutions, f_true: np.ndarray, lam_true: np.ndarray) ->
     }
 
 
-def run_chunk(exp: Experiment, index: int) -> dict[str, np.ndarray]:
-    """The columns of chunk ``index`` of ``exp`` — a pure function of its arguments."""
+def chunk_scenes(exp: Experiment, index: int) -> tuple[scene_mod.Scenes, np.ndarray]:
+    """The scenes of chunk ``index`` and their minimal samples (B, 7, 2, 2); for a
+    certified experiment the samples are rounded to the dyadic grid of
+    :mod:`tropdeg.experiments.certified`."""
     start, stop = exp.chunk_range(index)
     seq = np.random.SeedSequence(exp.seed, spawn_key=(index,))
     batch = scene_mod.generate(exp.scenario, stop - start, seq, sigma=exp.sigma)
-    pairs = batch.pairs[:, :MINIMAL_POINTS]
+    pairs = np.ascontiguousarray(batch.pairs[:, :MINIMAL_POINTS])
     if exp.certify:
         from tropdeg.experiments import certified
 
         pairs = certified.round_pairs(pairs)
-    solver = load_solver(exp.solver)
-    cols = count_solutions(solve_batch(solver, np.ascontiguousarray(pairs)), batch.f, batch.lam)
+    return batch, pairs
+
+
+def float_columns(exp: Experiment, index: int) -> dict[str, np.ndarray]:
+    """The floating-point solver's columns for chunk ``index`` (:data:`COLUMNS`)."""
+    start, stop = exp.chunk_range(index)
+    batch, pairs = chunk_scenes(exp, index)
+    sol = solve_batch(load_solver(exp.solver), pairs, exp.refine)
+    cols = count_solutions(sol, batch.f, batch.lam)
     cols["scene"] = np.arange(start, stop, dtype=np.int64)
     cols["f"] = batch.f
     cols["lam"] = batch.lam
-    if exp.certify:
-        from tropdeg.experiments import certified
-
-        exact = np.full((stop - start, 3), -1.0)
-        for k in range(stop - start):
-            try:
-                c = certified.certified_count(pairs[k], timeout=exp.msolve_timeout)
-            except TropdegError:
-                continue
-            exact[k] = (c.n_real, c.n_positive_f, c.seconds)
-        cols["n_real_exact"] = exact[:, 0].astype(np.int16)
-        cols["n_positive_f_exact"] = exact[:, 1].astype(np.int16)
-        cols["seconds_exact"] = exact[:, 2]
     return cols
+
+
+def exact_columns(exp: Experiment, index: int) -> dict[str, np.ndarray]:
+    """msolve's exact counts for chunk ``index`` (:data:`CERTIFIED_COLUMNS`; −1 where msolve
+    failed or timed out)."""
+    from tropdeg.experiments import certified
+
+    start, stop = exp.chunk_range(index)
+    batch, pairs = chunk_scenes(exp, index)
+    exact = np.full((stop - start, 3), -1.0)
+    for k in range(stop - start):
+        try:
+            c = certified.certified_count(pairs[k], timeout=exp.msolve_timeout)
+        except TropdegError:
+            continue
+        exact[k] = (c.n_real, c.n_positive_f, c.seconds)
+    return {
+        "scene": np.arange(start, stop, dtype=np.int64),
+        "f": batch.f,
+        "lam": batch.lam,
+        "n_real_exact": exact[:, 0].astype(np.int16),
+        "n_positive_f_exact": exact[:, 1].astype(np.int16),
+        "seconds_exact": exact[:, 2],
+    }
+
+
+def run_chunk(exp: Experiment, index: int) -> dict[str, np.ndarray]:
+    """The columns of chunk ``index`` of ``exp`` — a pure function of its arguments.
+
+    A certified experiment stores only the exact counts (the expensive, solver-independent
+    part); :func:`float_columns` recomputes the floating-point side of the same rounded
+    scenes in a fraction of a second when the report compares them.
+    """
+    return exact_columns(exp, index) if exp.certify else float_columns(exp, index)
 
 
 def _schema(exp: Experiment) -> Any:
     import pyarrow as pa
 
-    names = dict(COLUMNS)
     if exp.certify:
-        names.update(CERTIFIED_COLUMNS)
+        names = {k: COLUMNS[k] for k in ("scene", "f", "lam")} | CERTIFIED_COLUMNS
+    else:
+        names = dict(COLUMNS)
     meta = {b"tropdeg": json.dumps(exp.manifest(), sort_keys=True).encode()}
     return pa.schema(
         [(n, pa.from_numpy_dtype(np.dtype(t))) for n, t in names.items()], metadata=meta
@@ -455,7 +487,7 @@ class Progress:
         dt = max(time.monotonic() - self.started, 1e-9)
         end = "\r" if sys.stderr.isatty() else "\n"
         print(
-            f"  {self.done:,}/{self.total:,} scenes  {self.new / dt:,.0f} scenes/s",
+            f"  {self.done:,}/{self.total:,} scenes  {self.new / dt:,.3g} scenes/s",
             end=end,
             file=sys.stderr,
             flush=True,
@@ -538,6 +570,23 @@ def finish(exp: Experiment, out: Path) -> None:
     table = pa.concat_tables(tables).combine_chunks()
     _write_parquet(out, table)
     shutil.rmtree(part)
+
+
+def experiment_of(manifest: dict[str, Any]) -> Experiment:
+    """The :class:`Experiment` a manifest records (ExperimentError if it is not one)."""
+    if manifest.get("format") != FORMAT or manifest.get("version") != FORMAT_VERSION:
+        raise ExperimentError("not a tropdeg real-roots results file of a known version")
+    try:
+        return Experiment(**manifest["experiment"])
+    except TypeError as exc:
+        raise ExperimentError(f"a results file with a malformed manifest: {exc}") from None
+
+
+def float_side(manifest: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The floating-point columns of every chunk of the experiment in ``manifest``."""
+    exp = experiment_of(manifest)
+    parts = [float_columns(exp, i) for i in range(exp.n_chunks)]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
 def load(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

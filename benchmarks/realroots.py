@@ -1,0 +1,94 @@
+"""Section 5.2 at scale: run the real-root experiments and print the rate in scenes per second.
+
+    python benchmarks/realroots.py                       # 500,000 noise-free scenes
+    python benchmarks/realroots.py --scenario noise --runs 200000 --seed 2
+    python benchmarks/realroots.py --scenario sideways --certify --runs 1000 --seed 13
+
+Each run goes through the same runner as ``tropdeg experiment realroots`` (chunked,
+resumable, deterministic per chunk; local processes or ``--scheduler``).  The results file
+goes to ``benchmarks/results/<scenario>[-certified].parquet`` and its summary (the ``--json``
+document of ``tropdeg experiment report``, with the rate and the machine) beside it as
+``.json``.  Started again, a finished run is not recomputed: only its summary is rewritten.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+RESULTS = ROOT / "benchmarks" / "results"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--scenario", default="noise-free")
+    parser.add_argument("--runs", type=int, default=500_000)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--chunk-size", type=int, default=None)
+    parser.add_argument("--certify", action="store_true", help="exact counts with msolve")
+    parser.add_argument("--refine", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=None, help="default: the CPU count")
+    parser.add_argument("--scheduler", default=None, help="a Dask scheduler address")
+    parser.add_argument("--out", type=Path, default=None, help="the results file")
+    args = parser.parse_args()
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from tropdeg.experiments import report, runner
+
+    chunk = args.chunk_size or (10 if args.certify else 5000)
+    exp = runner.Experiment(
+        scenario=args.scenario,
+        runs=args.runs,
+        seed=args.seed,
+        chunk_size=chunk,
+        certify=args.certify,
+        refine=args.refine,
+    )
+    name = f"{args.scenario}{'-certified' if args.certify else ''}"
+    out = args.out or RESULTS / f"{name}.parquet"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fresh = not out.exists()
+    start = time.perf_counter()
+    before = 0
+    part = runner.partial_dir(out)
+    if part.is_dir():
+        before = len(list(part.glob("chunk-*.parquet")))
+    runner.run(exp, out, workers=args.workers, scheduler=args.scheduler)
+    seconds = time.perf_counter() - start
+    doc = report.load_summary(str(out))
+    if fresh:
+        done_here = exp.runs - sum(
+            exp.chunk_range(i)[1] - exp.chunk_range(i)[0] for i in range(before)
+        )
+        rate = done_here / seconds
+        doc["benchmark"] = {
+            "scenes_this_session": done_here,
+            "seconds": round(seconds, 2),
+            "scenes_per_second": round(rate, 1),
+            "workers": args.workers or os.cpu_count(),
+            "scheduler": args.scheduler,
+            "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.python_version()}",
+        }
+        print(f"{name}: {done_here:,} scenes in {seconds:.1f} s = {rate:,.1f} scenes/s")
+    summary_path = out.with_suffix(".json")
+    old: dict = {}
+    if summary_path.exists():
+        old = json.loads(summary_path.read_text())
+    if "benchmark" not in doc and "benchmark" in old:
+        doc["benchmark"] = old["benchmark"]  # the rate of the run that computed it
+    summary_path.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    print(report.text(doc))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
