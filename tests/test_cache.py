@@ -181,4 +181,8 @@ def test_user_cache_dir_follows_xdg(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert cache.user_cache_dir() == tmp_path / "tropdeg"
     monkeypatch.setenv("TROPDEG_CACHE_DIR", str(tmp_path / "override"))
-    assert cache.user_fan_path("abc") == tmp_path / "override" / "fans" / "abc.json.gz"
+    h = "ab" * 32
+    assert cache.user_fan_path(h) == tmp_path / "override" / "fans" / f"{h}.json.gz"
+    for bad in ("abc", "../" * 10 + "etc/passwd", "AB" * 32, "g" * 64):  # not a sha256
+        with pytest.raises(CacheError, match="not an ideal hash"):
+            cache.user_fan_path(bad)

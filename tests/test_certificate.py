@@ -1,4 +1,4 @@
-"""Certificates: written by the engine, verified term by term without it (tropdeg.engine.certificate)."""
+"""Certificates: written by the engine, verified term by term (tropdeg.engine.certificate)."""
 
 from __future__ import annotations
 
@@ -82,11 +82,11 @@ def _first_cone(d):
         ),
         (
             lambda d: _first_cone(d).update(rays=[[-x for x in v] for v in _first_cone(d)["rays"]]),
-            "relative interior",
+            "relative interior|differ from maximal cone",
         ),
-        (lambda d: d.update(delta=2), "δ·degree"),
+        (lambda d: d.update(delta=2), "δ·degree|fibre degree"),
         (lambda d: _first_cone(d)["lattice_basis"].pop(), "does not span|dimension"),
-        (lambda d: _first_cone(d)["rays"].pop(), "does not span"),
+        (lambda d: _first_cone(d)["rays"].pop(), "does not span|differ from maximal cone"),
         (lambda d: d["counts"][0]["terms"].append(_first_term(d)), "the same term twice"),
         (lambda d: d.update(counts=[]), "no counts"),
         (lambda d: d["configuration"]["sets"].pop("x33"), "do not match the configuration"),
@@ -115,9 +115,10 @@ def test_cones_are_compared_with_the_cached_fan(e_table_2):
         forged[key] += term["multiplicity"] * term["det"]
     forged["counts"][0]["total"] = forged["raw_count"]
     forged["counts"].pop()  # one translate
-    assert check(forged).degree == 78  # its own data are consistent
-    with pytest.raises(CertificateError, match="differ from maximal cone"):
-        check(forged, fan, path)
+    # its own data are consistent, but the cones are always compared with trop(E)
+    for args in ((), (fan, path)):
+        with pytest.raises(CertificateError, match="differ from maximal cone"):
+            check(forged, *args)
 
 
 def test_not_a_certificate():
@@ -149,3 +150,131 @@ def test_check_command(tmp_path, capsys):
     assert main(["check", str(cert)]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "|det A[T]|" in err
+
+
+# --------------------------------------------------------------------------- issue 11, item 3
+# A certificate changed in any consistent way -- coordinates, model, cones, configuration,
+# totals -- fails.  Each edit below keeps the certificate's own arithmetic consistent.
+
+
+@pytest.fixture(scope="module")
+def f_u():
+    """F for u = (1,1,1,0,...,0) in one parameter: degree 8 (the issue's example)."""
+    cfg = {"u": [1, 1, 1, 0, 0, 0, 0, 0, 0]}
+    return tropdeg.degree("F", cfg).certificate()
+
+
+def _rename(d, swaps):
+    """Rename coordinates throughout (the fan's list, the rows, the configuration's keys)."""
+    table = {**swaps, **{b: a for a, b in swaps.items()}}
+    out = copy.deepcopy(d)
+    out["fan"]["coordinates"] = [table.get(c, c) for c in out["fan"]["coordinates"]]
+    for row in out["rows"]:
+        row["coordinate"] = table.get(row["coordinate"], row["coordinate"])
+        row["name"] = re.sub(r"x\d\d", lambda m: table.get(m.group(0), m.group(0)), row["name"])
+    cfg = out["configuration"]
+    if "sets" in cfg:
+        cfg["sets"] = {table.get(k, k): v for k, v in cfg["sets"].items()}
+    return out
+
+
+@pytest.mark.parametrize(
+    "swaps", [{"x12": "x22", "x13": "x33"}, {"x11": "x33"}, {"x21": "x12", "x31": "x13"}]
+)
+def test_renamed_coordinates_fail(f_u, swaps):
+    """The issue's forgery: F's certificate with x12<->x22, x13<->x33 passed at degree 8."""
+    assert check(f_u).degree == 8
+    with pytest.raises(CertificateError, match="not the variables of model 'F'"):
+        check(_rename(f_u, swaps))
+
+
+@pytest.mark.parametrize("other", ["F", "G", "Gp", "Gpp", "P8", "my model"])
+def test_renamed_model_with_the_hash_kept_fails(e_table_2, other):
+    """fan.model renamed, the hash kept: the hash is E's, so the name must be E."""
+    forged = copy.deepcopy(e_table_2)
+    forged["fan"]["model"] = other
+    forged["model"] = other
+    with pytest.raises(CertificateError, match=r"built-in model E|two models"):
+        check(forged)
+    with pytest.raises(CertificateError, match="two models"):
+        check({**copy.deepcopy(e_table_2), "model": other})
+
+
+@pytest.mark.parametrize(
+    "ideal_hash, fragment",
+    [
+        ("0" * 64, "no trop\\(X\\) with the certificate's ideal hash"),
+        ("../../../../etc/passwd", "not a sha256"),
+        (None, "are strings"),
+    ],
+)
+def test_another_hash_fails(e_table_2, user_cache, ideal_hash, fragment):
+    for name in ("E", "mine"):
+        forged = copy.deepcopy(e_table_2)
+        forged["fan"].update(model=name, ideal_hash=ideal_hash)
+        forged["model"] = name
+        with pytest.raises(CertificateError, match=fragment if name == "mine" else "."):
+            check(forged)
+
+
+def _drop_term(d):
+    """Remove the last term of every translate and lower every total to match."""
+    out = copy.deepcopy(d)
+    lost = {t["multiplicity"] * t["det"] for t in (c["terms"][-1] for c in out["counts"])}
+    (w,) = lost if len(lost) == 1 else (None,)
+    for c in out["counts"]:
+        t = c["terms"].pop()
+        c["total"] -= t["multiplicity"] * t["det"]
+    out["raw_count"] = out["counts"][0]["total"]
+    out["degree"] = out["raw_count"] // out["delta"]
+    return out if w is not None else None
+
+
+def test_consistently_lowered_totals_fail(f_u, e_table_2):
+    """A term left out with the totals lowered: the engine finds it on trop(X)."""
+    for cert in (f_u, e_table_2):
+        forged = _drop_term(cert)
+        if forged is None:
+            continue
+        with pytest.raises(CertificateError, match=r"incomplete|sum to"):
+            check(forged)
+
+
+@pytest.mark.parametrize(
+    "edit, fragment",
+    [
+        (
+            lambda d: d.update(delta=2, degree=d["degree"] // 2 if d["degree"] % 2 == 0 else 0),
+            "fibre degree|δ·degree",
+        ),
+        (lambda d: d.update(dim=d["dim"] + 1), "dim X \\+ r"),
+        (lambda d: d.update(N=d["N"] + 1), "N = "),
+    ],
+)
+def test_consistently_changed_summary_fails(f_u, edit, fragment):
+    with pytest.raises(CertificateError, match=fragment):
+        check(_tampered(f_u, edit))
+
+
+def test_changed_configuration_fails(f_u):
+    """u changed to another configuration of the same size, the rows rebuilt to match."""
+    from tropdeg.models.config import parse_configuration
+
+    forged = copy.deepcopy(f_u)
+    coords = forged["fan"]["coordinates"]
+    cfg = parse_configuration({"u": [0, 1, 1, 1, 0, 0, 0, 0, 0]}, coords)
+    forged["configuration"] = cfg.to_json()
+    forged["rows"] = [
+        {"name": nm, "coordinate": coords[i], "exponent": list(a)}
+        for nm, i, a in zip(cfg.distorted_names(), cfg.coordinate_index, cfg.exponents, strict=True)
+    ]
+    with pytest.raises(CertificateError):
+        check(forged)
+
+
+def test_check_command_fails_on_a_forgery(f_u, tmp_path, capsys):
+    path = tmp_path / "forged.json"
+    path.write_text(json.dumps(_rename(f_u, {"x12": "x22", "x13": "x33"})))
+    assert main(["check", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not the variables" in err

@@ -89,7 +89,7 @@ def test_missing_gfan_is_a_one_line_error(tmp_path, user_cache, monkeypatch, cap
         ({"name": "bad", "variables": ["a", "b"], "equations": ["a^2 - b"]}, "not homogeneous"),
         ({"name": "bad", "variables": ["a", "b"], "equations": ["a^2 - c^2"]}, "c"),
         (
-            {"name": "two lines", "variables": ["a", "b", "c"], "equations": ["a*b"]},
+            {"name": "two lines", "variables": ["a", "b", "c"], "equations": ["a^2 - b^2"]},
             "not irreducible",
         ),
     ],

@@ -3,18 +3,34 @@
 Every file a user names (a configuration, a model, a family of configurations) is read by
 :func:`read_json`: UTF-8, strict JSON (a key given twice in one object is an error, not "the
 last one wins"), and any failure becomes the caller's :class:`~tropdeg.errors.TropdegError`
-subclass with a message that names the file and the fix.  Output files named by the user are
-written by :func:`write_output`, atomically, into a folder that must exist.
+subclass with a message that names the file and the fix.  Input files larger than
+:data:`MAX_INPUT_BYTES` are refused before they are read.
+
+Output files named by the user are written by :func:`write_output`, into a folder that must
+exist, and never replace what the path points at:
+
+* a new file, or an existing regular file, is written atomically (a temporary file in the same
+  folder, then a rename), and an existing file keeps its permission bits;
+* a symbolic link is followed: its target is written as above (the link stays a link);
+* a device (``/dev/null``, ``/dev/stdout``), a FIFO or a socket is opened and written in
+  place, never renamed over;
+* any failure -- a full device (``/dev/full``), a read-only folder, a missing folder -- is a
+  one-line :class:`~tropdeg.errors.OutputError`, never a success message.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
 from tropdeg.errors import OutputError, TropdegError
 from tropdeg.tropical.cache import atomic_write_bytes
+
+MAX_INPUT_BYTES = 256 * 2**20
+"""The largest user JSON file read (256 MiB)."""
 
 
 class DuplicateKey(ValueError):
@@ -43,6 +59,11 @@ def read_json(path: str | Path, what: str, error: type[TropdegError]) -> Any:
     """
     p = Path(path)
     try:
+        if p.is_file() and p.stat().st_size > MAX_INPUT_BYTES:
+            raise error(
+                f"{what} {str(p)!r} has {p.stat().st_size} bytes; tropdeg reads at most "
+                f"{MAX_INPUT_BYTES}"
+            )
         text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError as err:
         raise error(
@@ -85,12 +106,40 @@ def check_output(path: str | Path, what: str) -> Path:
 
 
 def write_output(path: str | Path, text: str, what: str) -> None:
-    """Write ``text`` to the user's output file ``path`` atomically (never half a file)."""
+    """Write ``text`` to the user's output file ``path`` (module docstring: never half a file,
+    never a device or link replaced by a file, an existing file's mode kept)."""
     p = check_output(path, what)
+    data = text.encode()
     try:
-        atomic_write_bytes(p, text.encode())
+        try:
+            st = os.stat(p)  # follows a symbolic link
+        except FileNotFoundError:
+            st = None
+        if st is not None and not stat.S_ISREG(st.st_mode):
+            _write_in_place(p, data)
+            return
+        target = Path(os.path.realpath(p)) if p.is_symlink() else p
+        if target != p and not target.parent.is_dir():
+            raise OutputError(
+                f"cannot write {what} {str(p)!r}: it is a link to {str(target)!r}, whose "
+                "folder does not exist"
+            )
+        mode = stat.S_IMODE(st.st_mode) if st is not None else 0o644
+        atomic_write_bytes(target, data, mode=mode)
     except OSError as err:
         raise _unwritable(p, what, err) from None
+
+
+def _write_in_place(p: Path, data: bytes) -> None:
+    """Write to a device, FIFO or socket as a shell redirection would (no temporary file)."""
+    fd = os.open(p, os.O_WRONLY)
+    with os.fdopen(fd, "wb", buffering=0) as fh:
+        view = memoryview(data)
+        while view:
+            written = fh.write(view)
+            if not written:
+                raise OSError(28, "No space left on device")
+            view = view[written:]
 
 
 def _unwritable(p: Path, what: str, err: OSError) -> OutputError:

@@ -32,13 +32,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from tropdeg.errors import CertificateError, ToolError
+from tropdeg.errors import CertificateError
 
 if TYPE_CHECKING:
     from collections.abc import Mapping, Sequence
 
     from tropdeg.engine.problem import IntersectionCount
+    from tropdeg.lattice import IntMatrix
     from tropdeg.models.config import Configuration
+    from tropdeg.models.model import Model
     from tropdeg.tropical.fan import Fan
     from tropdeg.tropical.variety import TropicalVariety
 
@@ -126,37 +128,96 @@ class Verified:
 
 
 def check(data: Any, fan: Fan | None = None, fan_source: str = "") -> Verified:
-    """Verify every term of a certificate from its own data (module docstring).
+    """Verify a certificate (module docstring): each term from its own data, and the whole
+    against trop(X) of the certificate's model (:func:`reference`).
 
-    With ``fan`` (trop(X) in the min convention, e.g. from :func:`cached_fan`, read from
-    ``fan_source``), every cone of the certificate is also compared with the maximal cone of
-    that index: its rays, its multiplicity and the lineality space.
+    ``fan`` (trop(X) in the min convention, read from ``fan_source``) replaces the reference
+    fan for the comparison of the cones; by default it is the reference's.  Raises a one-line
+    :class:`CertificateError` for anything that does not verify.
     """
     import flint
 
     try:
-        return _check(data, fan, fan_source, flint)
+        ref = reference(data)
+        if fan is None:
+            fan, fan_source = ref.fan, ref.source
+        return _check(data, ref, fan, fan_source, flint)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         raise CertificateError(f"malformed certificate ({exc.__class__.__name__}: {exc})") from None
 
 
-def cached_fan(data: Any) -> tuple[Fan, str] | None:
-    """trop(X) for the certificate's model, if a cached fan has the ideal's hash: (fan, path)."""
-    from tropdeg.models.model import BUILTIN_NAMES, builtin_model
-    from tropdeg.tropical import cache
-    from tropdeg.tropical.fan import Convention
+@dataclass(frozen=True)
+class Reference:
+    """trop(X) of a certificate's model, from tropdeg's own data: the model, its fan (min),
+    the torus stabiliser lattice (for δ) and where the fan was read."""
 
+    model: Model
+    fan: Fan
+    stabilizer: IntMatrix
+    source: str
+
+
+def reference(data: Any) -> Reference:
+    """trop(X) for the certificate's model, found by the ideal hash the certificate states.
+
+    A built-in model is found by its hash, and the certificate must give its name; another
+    model needs a fan in the user cache under that hash (``tropdeg fan --ideal MODEL.json``
+    computes one), whose recorded ideal has that hash and passes the cache's checks
+    (:func:`tropdeg.tropical.variety.tropical_variety`).  Anything else is a
+    :class:`CertificateError`: without trop(X) the cones could be anything.
+    """
+    from tropdeg.errors import CacheError, ModelError
+    from tropdeg.models.model import BUILTIN_NAMES, builtin_model, model_from_equations
+    from tropdeg.tropical import cache
+    from tropdeg.tropical.variety import tropical_variety
+
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise CertificateError('not a tropdeg certificate (no "format": "tropdeg-certificate")')
+    name, ideal_hash = data["fan"]["model"], data["fan"]["ideal_hash"]
+    if not isinstance(name, str) or not isinstance(ideal_hash, str):
+        raise CertificateError("malformed certificate: fan.model and fan.ideal_hash are strings")
+    if data.get("model", name) != name:
+        raise CertificateError(
+            f"the certificate names two models, {data['model']!r} and {name!r} (fan.model)"
+        )
+    builtins = {builtin_model(b).ideal_hash(): b for b in BUILTIN_NAMES}
+    if ideal_hash in builtins:
+        if name != builtins[ideal_hash]:
+            raise CertificateError(
+                f"the certificate names the model {name!r}, but its ideal hash is that of the "
+                f"built-in model {builtins[ideal_hash]}"
+            )
+        v = tropical_variety(name)
+        return Reference(v.model, v.fan, v.stabilizer, v.source)
+    if name in BUILTIN_NAMES:
+        raise CertificateError(
+            f"the ideal hash {ideal_hash[:12]}... is not that of the built-in model {name}"
+        )
     try:
-        name, ideal_hash = str(data["fan"]["model"]), str(data["fan"]["ideal_hash"])
-    except (KeyError, TypeError):
-        return None
-    if name in BUILTIN_NAMES and name != "P8" and builtin_model(name).ideal_hash() == ideal_hash:
-        path = cache.builtin_fan_path(name)
-    else:
         path = cache.user_fan_path(ideal_hash)
+    except CacheError:
+        raise CertificateError("malformed certificate: fan.ideal_hash is not a sha256") from None
     if not path.exists():
-        return None
-    return cache.read_fan(path).fan.in_convention(Convention.MIN), str(path)
+        raise CertificateError(
+            f"no trop(X) with the certificate's ideal hash {ideal_hash[:12]}... is cached, so "
+            "its cones cannot be compared with trop(X); run 'tropdeg fan --ideal MODEL.json' "
+            "with the model's file first"
+        )
+    prov = cache.read_header(path).get("provenance", {})
+    try:
+        model = model_from_equations(str(prov["model"]), prov["variables"], prov["input_ideal"])
+    except (KeyError, TypeError, ModelError):
+        raise CertificateError(f"the cached fan {path} records no usable ideal") from None
+    if model.ideal_hash() != ideal_hash:
+        raise CertificateError(f"the cached fan {path} records an ideal of another hash")
+    v = tropical_variety(model)
+    return Reference(v.model, v.fan, v.stabilizer, v.source)
+
+
+def cached_fan(data: Any) -> tuple[Fan, str]:
+    """trop(X) for the certificate's model and where it was read (:func:`reference`)."""
+    ref = reference(data)
+    return ref.fan, ref.source
 
 
 def _int(x: Any, what: str) -> int:
@@ -171,12 +232,17 @@ def _vectors(vs: Any, n: int, what: str) -> list[list[int]]:
     return [[_int(x, what) for x in v] for v in vs]
 
 
-def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
+def _check(data: Any, ref: Reference, fan: Fan, fan_source: str, flint: Any) -> Verified:
     from tropdeg.models.config import parse_configuration
+    from tropdeg.models.torus import fibre_degree
 
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise CertificateError('not a tropdeg certificate (no "format": "tropdeg-certificate")')
-    coords = tuple(str(c) for c in data["fan"]["coordinates"])
+    coords = tuple(data["fan"]["coordinates"])
+    if coords != ref.model.variables:
+        raise CertificateError(
+            f"the certificate's coordinates ({', '.join(map(str, coords[:4]))}, ...) are not the "
+            f"variables of model {ref.model.name!r} ({', '.join(ref.model.variables[:4])}, ...) "
+            "in their order"
+        )
     n = len(coords)
     cfg = parse_configuration(data["configuration"], coords)
     rows = list(zip(cfg.coordinate_index, (list(a) for a in cfg.exponents), strict=True))
@@ -184,9 +250,20 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
     if stated != rows:
         raise CertificateError("the rows of A do not match the configuration")
     lineality = _vectors(data["fan"]["lineality"], n, "the lineality space")
-    if fan is not None and sorted(map(tuple, lineality)) != sorted(fan.lineality):
+    if sorted(map(tuple, lineality)) != sorted(fan.lineality):
         raise CertificateError("the lineality space differs from the cached trop(X)")
     raw, delta, degree = (_int(data[k], k) for k in ("raw_count", "delta", "degree"))
+    if _int(data["dim"], "dim") != fan.dim - 1 + cfg.r:
+        raise CertificateError(
+            f"dim {data['dim']} is not dim X + r = {fan.dim - 1} + {cfg.r} (trop(X))"
+        )
+    if "N" in data and data["N"] != cfg.N:
+        raise CertificateError(f"N = {data['N']} is not the configuration's {cfg.N}")
+    true_delta = fibre_degree(ref.stabilizer, cfg, fan.dim - 1)
+    if delta != true_delta:
+        raise CertificateError(
+            f"δ = {delta}, but the fibre degree of X × (C*)^r → X_[u] is {true_delta}"
+        )
     if not data["counts"]:
         raise CertificateError("the certificate has no counts")
     # per cone, read and checked once: (multiplicity, lattice basis, support hyperplanes)
@@ -208,8 +285,7 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
                 multiplicity = _int(cone["multiplicity"], "a multiplicity")
                 rays = _vectors(cone["rays"], n, "rays")
                 basis = _vectors(cone["lattice_basis"], n, "a lattice basis")
-                if fan is not None:
-                    _compare_with_fan(fan, k, rays, multiplicity, where)
+                _compare_with_fan(fan, k, rays, multiplicity, where)
                 _check_lattice_basis(basis, lineality + rays, flint, where)
                 if len(basis) + cfg.r != _int(data["dim"], "dim") + 1:
                     raise CertificateError(f"{where}: the cone is not of the dimension of trop(X)")
@@ -233,6 +309,7 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
                 f"count {c}: the terms sum to {total}, the certificate says {count['total']} "
                 f"(raw count {raw})"
             )
+        _check_complete(fan, cfg, xi, seen, c)
     if delta <= 0 or raw != delta * degree:
         raise CertificateError(f"raw count {raw} is not δ·degree = {delta}·{degree}")
     return Verified(
@@ -244,8 +321,29 @@ def _check(data: Any, fan: Fan | None, fan_source: str, flint: Any) -> Verified:
         len(data["counts"]),
         checked,
         len(cones),
-        fan_source if fan is not None else "",
+        fan_source,
     )
+
+
+def _check_complete(
+    fan: Fan, cfg: Configuration, xi: list[int], seen: set[tuple[int, tuple[int, ...]]], c: int
+) -> None:
+    """The terms of count c are all the terms: the engine, run on trop(X) for the same ξ,
+    finds exactly them (so no term can be left out, with the totals lowered to match)."""
+    from tropdeg.engine.count import count
+    from tropdeg.engine.problem import NotGeneric
+
+    try:
+        found = count(fan, cfg, xi)
+    except NotGeneric:
+        raise CertificateError(f"count {c}: ξ is not generic for trop(X)") from None
+    expected = {(t.cone, tuple(sorted(t.rows))) for t in found.terms}
+    if expected != seen:
+        missing = len(expected - seen)
+        raise CertificateError(
+            f"count {c}: the terms are not those of trop(X) for this ξ ({missing} missing, "
+            f"{len(seen - expected)} extra); the certificate is incomplete"
+        )
 
 
 def _compare_with_fan(
@@ -264,13 +362,8 @@ def _support_hyperplanes(rays: list[list[int]], lineality: list[list[int]]) -> l
     """The support hyperplanes of cone(rays) + span(lineality), by Normaliz (exact)."""
     if not rays:
         return []
-    try:
-        from PyNormaliz import Cone
-    except ImportError:
-        raise ToolError(
-            "checking a certificate needs PyNormaliz; install it with "
-            "pip install 'tropdeg[normaliz]'"
-        ) from None
+    from PyNormaliz import Cone  # a core dependency
+
     # the vectors were checked to be integer vectors of one length (_vectors)
     cone = Cone(cone=rays, subspace=lineality) if lineality else Cone(cone=rays)
     return [[int(x) for x in h] for h in cone.SupportHyperplanes()]

@@ -52,20 +52,28 @@ def checksum(header: dict[str, Any], payload: bytes) -> str:
     return hashlib.sha256(canonical_json(fields) + b"\n" + payload).hexdigest()
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: a temporary file in the same folder, then rename."""
+def atomic_write_bytes(path: Path, data: bytes, mode: int = 0o644) -> None:
+    """Write ``data`` to ``path`` atomically: a temporary file in the same folder, then rename.
+
+    The file gets ``mode``.  The temporary file is removed however the write ends (an error,
+    Ctrl-C, or SIGTERM/SIGHUP, which :func:`~tropdeg.backends.process.signals_as_exit` turns
+    into an exception for the duration).
+    """
+    from tropdeg.backends.process import signals_as_exit
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o644)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with signals_as_exit():
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            os.chmod(tmp, mode)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
 
 def write_fan(
@@ -171,6 +179,59 @@ def user_cache_dir() -> Path:
     return Path(base) / "tropdeg"
 
 
+def check_writable(folder: Path) -> None:
+    """Make ``folder`` if need be and check that a file can be written there (CacheError).
+
+    Called *before* a long computation whose result goes there, so that a read-only cache
+    folder costs nothing (rather than losing the fan gfan just computed).
+    """
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".tropdeg-probe-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise CacheError(
+            f"cannot write to the cache folder {str(folder)!r} ({exc.strerror or exc}); make it "
+            "writable or set TROPDEG_CACHE_DIR to a writable folder"
+        ) from None
+
+
+def check_identity(
+    record: FanRecord, ideal_hash: str, variables: tuple[str, ...], key: str | None = None
+) -> None:
+    """The cached fan was made for this ideal: the hash recorded in its provenance, the hash
+    in its file name and ``ideal_hash`` agree, and so do the recorded variables (CacheError).
+
+    ``key`` is the file name's stem when it is not the ideal's hash (a model with a symmetry
+    or a parametrisation, :func:`tropdeg.tropical.user_fan.fan_key`); it must then also be
+    the ``fan_key`` recorded in the provenance.
+
+    The checksum only protects against damage; this protects against a fan copied (or
+    written) under another ideal's name.
+    """
+    prov = record.provenance if isinstance(record.provenance, dict) else {}
+    stem = record.path.name.removesuffix(".json.gz")
+    recorded = prov.get("ideal_hash")
+    key = ideal_hash if key is None else key
+    if key != ideal_hash and prov.get("fan_key") != key:
+        stem = ""  # refused below, as a fan made for another key
+    if recorded != ideal_hash or stem != key:
+        raise CacheError(
+            f"fan cache file {record.path} was made for another ideal (its recorded hash "
+            f"{str(recorded)[:12]}..., its name {stem[:12]}..., the model's {ideal_hash[:12]}...)"
+            "; delete it and rerun the command"
+        )
+    if tuple(prov.get("variables", ())) != tuple(variables):
+        raise CacheError(
+            f"fan cache file {record.path} records other variables than the model's; delete "
+            "it and rerun the command"
+        )
+
+
 def user_fan_path(ideal_hash: str) -> Path:
-    """Cache path of a user model's fan, keyed by the hash of its ideal."""
+    """Cache path of a user model's fan, keyed by the hash of its ideal (64 hex digits)."""
+    if len(ideal_hash) != 64 or any(c not in "0123456789abcdef" for c in ideal_hash):
+        raise CacheError(f"{ideal_hash[:80]!r} is not an ideal hash (64 hex digits)")
     return user_cache_dir() / "fans" / f"{ideal_hash}.json.gz"

@@ -9,6 +9,14 @@ torus stabiliser (for δ, :mod:`tropdeg.models.torus`) and the provenance of the
 * A user model (a JSON ideal file) is looked up in the user cache by the hash of its ideal,
   and computed with gfan on first use: ``_tropicalhypersurface`` for one equation, otherwise
   ``_tropicalstartingcone`` followed by ``_tropicaltraverse``.
+
+A cached user fan is only used for the ideal it was made for: the hash in its provenance and
+in its file name must be the model's, its variables the model's, and every equation must
+vanish tropically on each of its maximal cones (:func:`check_vanishing`); a declared ``dim``
+must be trop(X)'s.  Before gfan runs, the cache folder must be writable and the variety must
+meet the torus; after, deg and dim of trop(X) must be those of the ideal's Hilbert polynomial
+(:mod:`tropdeg.algebra.hilbert`), which refuses reducible models with components outside the
+torus and non-radical ideals.
 """
 
 from __future__ import annotations
@@ -20,12 +28,13 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from tropdeg.errors import CacheError, ModelError
+from tropdeg.errors import CacheError, ModelError, ToolError
 from tropdeg.lattice import IntMatrix
 from tropdeg.models.model import Model, builtin_model, is_builtin, load_model
 from tropdeg.models.torus import stabilizer_of_model
 from tropdeg.tropical import cache as fan_cache
 from tropdeg.tropical.fan import Convention, Fan
+from tropdeg.tropical.user_fan import fan_key
 
 Progress = Callable[[str], None]
 
@@ -56,10 +65,16 @@ def tropical_variety(spec: str | Path | Model, progress: Progress | None = None)
         return _whole_space(model)
     if is_builtin(model):
         return _load_builtin(model.name)
-    path = fan_cache.user_fan_path(model.ideal_hash())
+    key = fan_key(model)
+    path = fan_cache.user_fan_path(key)
     if not path.exists():
         _compute_user_fan(model, path, progress)
-    return _from_record(model, fan_cache.read_fan(path))
+    record = fan_cache.read_fan(path)
+    fan_cache.check_identity(record, model.ideal_hash(), model.variables, key=key)
+    variety = _from_record(model, record)
+    check_vanishing(model, variety.fan, str(path))
+    model.check_declared(dim=variety.fan.dim - 1)
+    return variety
 
 
 @dataclass(frozen=True)
@@ -83,9 +98,13 @@ def describe(spec: str | Path | Model, progress: Progress | None = None) -> FanD
         if not path.exists():
             raise _missing_builtin(path)
     else:
-        path = fan_cache.user_fan_path(model.ideal_hash())
+        key = fan_key(model)
+        path = fan_cache.user_fan_path(key)
         if not path.exists():
             _compute_user_fan(model, path, progress)
+        record = fan_cache.read_fan(path)
+        fan_cache.check_identity(record, model.ideal_hash(), model.variables, key=key)
+        check_vanishing(model, record.fan.in_convention(Convention.MIN), str(path))
     header = fan_cache.read_header(path)
     return FanDescription(model, header.get("summary", {}), header["provenance"], str(path))
 
@@ -138,8 +157,42 @@ def _whole_space(model: Model) -> TropicalVariety:
     )
 
 
+def check_vanishing(model: Model, fan: Fan, source: str) -> None:
+    """Every equation of X vanishes tropically on every maximal cone of ``fan`` (min).
+
+    At an interior point w of a cone of trop(X) (the sum of its rays) the minimum of
+    ⟨w, m⟩ over the monomials m of each equation is attained at least twice.  A cheap necessary
+    condition that a fan copied from another model fails (CacheError).
+    """
+    polys = [list(p.monoms()) for p in model.sympy_polys()]
+    for k, cone in enumerate(fan.maximal_cones):
+        w = [sum(fan.rays[i][j] for i in cone) for j in range(fan.ambient_dim)]
+        for monoms in polys:
+            values = sorted(sum(a * b for a, b in zip(w, m, strict=True)) for m in monoms)
+            if len(values) < 2 or values[0] != values[1]:
+                raise CacheError(
+                    f"fan {source} is not the tropical variety of model {model.name!r}: an "
+                    f"equation does not vanish tropically on its maximal cone {k}; delete the "
+                    "file and rerun the command"
+                )
+
+
+def _misses_torus(model: Model) -> ModelError:
+    return ModelError(
+        f"model {model.name!r}: the variety does not meet the torus (its ideal contains a "
+        "monomial, so every point has a zero coordinate); tropdeg needs X ∩ (C*)^n dense in X -- "
+        "drop the coordinates that vanish on X"
+    )
+
+
 def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> None:
-    """Compute trop(X) of a user model with gfan and cache it (atomically) at ``path``."""
+    """Compute trop(X) of a user model with gfan and cache it (atomically) at ``path``.
+
+    Before gfan: the cache folder must be writable, the ideal must not contain a monomial
+    (gfan's saturation), a single equation must be irreducible.  After: trop(X) must be pure
+    and its degree and dimension those of the ideal's Hilbert polynomial
+    (:func:`tropdeg.algebra.hilbert.check_ideal`).
+    """
     from tropdeg.backends import gfan
 
     polys = model.sympy_polys()
@@ -147,7 +200,10 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
         raise ModelError(f"model {model.name!r} has no equations; use the model P8 for P^n")
     import sympy
 
+    fan_cache.check_writable(path.parent)  # before gfan runs, so no fan is lost
     checks: dict[str, str] = {}
+    if any(len(p.terms()) == 1 for p in polys):
+        raise _misses_torus(model)
     if len(polys) == 1:
         factors = sympy.factor_list(polys[0].as_expr())[1]
         if len(factors) != 1 or factors[0][1] != 1:
@@ -162,18 +218,35 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
     n = len(model.variables)
     ideal = gfan.to_gfan_polys(model.equations, model.variables)
     say = progress or (lambda _msg: None)
+    from tropdeg.tropical import user_fan
+
+    checked = user_fan.check_inputs(model, say)  # symmetry and parametrisation (issue 14)
+    extra: dict[str, Any] = dict(checked.provenance)
     runs = []
-    if len(polys) == 1:
-        say("gfan _tropicalhypersurface ...")
-        runs.append(gfan.tropical_hypersurface(n, ideal))
-    else:
-        say("gfan _tropicalstartingcone ... (this can take long for large ideals)")
-        start = gfan.run_timed(["_tropicalstartingcone"], f"{gfan.gfan_ring(n)}\n{ideal}\n")
-        runs.append(start)
-        say(f"  found a starting cone in {start.seconds:.1f} s; gfan _tropicaltraverse ...")
-        runs.append(gfan.tropical_traverse(start.output, progress=say))
-    text = runs[-1].output
-    if gfan.polymake_int(text, "PURE") != 1:
+    if len(polys) > 1:
+        saturated = gfan.run(["_saturation"], f"{gfan.gfan_ring(n)}\n{ideal}\n")
+        body = saturated[saturated.index("{") + 1 : saturated.rindex("}")]
+        if [t.strip() for t in body.split(",")] == ["1"]:
+            raise _misses_torus(model)
+        checks["torus"] = "meets the torus (gfan _saturation is not the unit ideal)"
+    try:
+        if len(polys) == 1:
+            say("gfan _tropicalhypersurface ...")
+            runs.append(gfan.tropical_hypersurface(n, ideal))
+        else:
+            traversal, extra = user_fan.traverse(model, ideal, checked, say)
+            runs += traversal
+        text = runs[-1].output
+        pure = gfan.polymake_int(text, "PURE")
+    except ToolError as exc:
+        if "Assertion" in str(exc) or "no PURE section" in str(exc):
+            raise ModelError(
+                f"model {model.name!r}: gfan could not compute trop(X) (the variety may miss "
+                "the torus or not be of one dimension); give the prime ideal of a variety "
+                "that meets the torus"
+            ) from None
+        raise
+    if pure != 1:
         raise ModelError(
             f"model {model.name!r}: its tropical variety is not pure, so the ideal is not "
             "prime; give the ideal of one irreducible component"
@@ -181,6 +254,8 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
     checks["pure"] = "yes (gfan PURE 1)"
     fan = Fan.from_gfan_text(text, Convention.MAX)
     say(f"  {len(fan.maximal_cones)} maximal cones; checking balancing and caching ...")
+    stabilizer = stabilizer_of_model(model)
+    checks["hilbert"] = _check_hilbert(model, fan, stabilizer)
     provenance = {
         "model": model.name,
         "gfan_version": gfan.version(),
@@ -189,8 +264,23 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
         "input_ideal": list(model.equations),
         "variables": list(model.variables),
         "ideal_hash": model.ideal_hash(),
-        "symmetry_generators": [],
+        "fan_key": fan_key(model),
+        "symmetry_generators": [list(g.images) for g in getattr(model, "symmetry", ())],
+        **extra,
         "checks": checks,
         "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
     }
-    fan_cache.write_fan(path, fan, provenance, stabilizer=stabilizer_of_model(model))
+    fan_cache.write_fan(path, fan, provenance, stabilizer=stabilizer)
+
+
+def _check_hilbert(model: Model, fan: Fan, stabilizer: IntMatrix) -> str:
+    """deg and dim of trop(X) against the Hilbert polynomial of the ideal (Issue 11, item 5)."""
+    from tropdeg.algebra.hilbert import check_ideal
+    from tropdeg.degree import degree_of_x
+
+    min_fan = fan.in_convention(Convention.MIN)
+    check_vanishing(model, min_fan, "computed by gfan")
+    variety = TropicalVariety(model, min_fan, stabilizer, {}, min_fan.summary(), "computed")
+    return check_ideal(
+        model.name, model.equations, model.variables, degree_of_x(variety), min_fan.dim - 1
+    )
