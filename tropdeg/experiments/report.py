@@ -154,6 +154,17 @@ def tv_distance(p: dict[int, float], q: dict[int, float]) -> float:
     return 0.5 * sum(abs(p.get(k, 0.0) - q.get(k, 0.0)) for k in keys)
 
 
+HIST_EDGES = np.arange(-17.0, 2.01, 0.25)
+"""Bins of the log10 relative errors (Figure 1); errors below 1e-17 go to the first bin."""
+
+
+def _histogram(err: np.ndarray) -> list[int]:
+    err = np.asarray(err, dtype=np.float64)
+    err = err[np.isfinite(err)]
+    logs = np.clip(np.log10(np.maximum(err, 1e-300)), HIST_EDGES[0], HIST_EDGES[-1])
+    return [int(c) for c in np.histogram(logs, bins=HIST_EDGES)[0]]
+
+
 def _median_log10(err: np.ndarray) -> float | None:
     err = np.asarray(err, dtype=np.float64)
     err = err[np.isfinite(err)]
@@ -216,6 +227,11 @@ def _float_summary(exp: dict[str, Any], cols: dict[str, np.ndarray]) -> dict[str
             "lambda": _median_log10(cols["err_lambda"][ok]),
             "f": _median_log10(cols["err_f"][ok]),
         },
+    }
+    doc["log10_error_histogram"] = {
+        "edges": [float(e) for e in HIST_EDGES],
+        "lambda": _histogram(cols["err_lambda"][ok]),
+        "f": _histogram(cols["err_f"][ok]),
     }
     scenario = exp["scenario"]
     if scenario in PAPER and not exp.get("certify"):
