@@ -267,18 +267,30 @@ def tropical_traverse(
     symmetry_generators: Sequence[Sequence[int]] | None = None,
     timeout: float | None = None,
     progress: Callable[[str], None] | None = None,
+    *,
+    signs: Sequence[Sequence[int]] | None = None,
+    log: bool = False,
 ) -> GfanRun:
-    """``gfan _tropicaltraverse [--symmetry]`` from the output of :func:`initial_forms_pair`.
+    """``gfan _tropicaltraverse [--symmetry [--symsigns]]`` from :func:`initial_forms_pair`.
 
     With symmetry generators the output lists all cones (``CONES``, ``MAXIMAL_CONES``,
     ``MULTIPLICITIES``) and in addition the orbit representatives (``*_ORBITS``); gfan checks
-    that the generators preserve the ideal.
+    that the generators preserve the ideal.  ``signs`` (one vector of +-1 per generator) makes
+    generator g act as x_i -> signs[i] * x_g(i) (``--symsigns``).  ``log`` adds ``--log1``,
+    whose stderr lines (``Completed facets: N``) go to ``progress`` as the traversal runs.
     """
     args = ["_tropicaltraverse"]
     text = pair_text.rstrip() + "\n"
     if symmetry_generators:
         args.append("--symmetry")
         text += symmetry_block(symmetry_generators) + "\n"
+        if signs is not None:
+            if len(signs) != len(symmetry_generators):
+                raise ToolError("refusing to send to gfan: one sign vector per generator is needed")
+            args.append("--symsigns")
+            text += symmetry_block(signs) + "\n"
+    if log:
+        args.append("--log1")
     return run_timed(args, text, timeout, progress)
 
 

@@ -59,6 +59,17 @@ def cmd_fan(args: argparse.Namespace) -> int:
         lines.append(f"gfan           {prov.get('gfan_version')}, {prov.get('date', '')}")
     for cmd in prov.get("commands", []):
         lines.append(f"  command      {cmd}")
+    group = prov.get("symmetry")
+    if isinstance(group, dict) and group.get("generators"):
+        lines.append(
+            f"  symmetry     a group of order {group.get('order')} "
+            f"({len(group['generators'])} generators from the model file), "
+            f"{group.get('verified', '')}"
+        )
+    start = prov.get("start")
+    if isinstance(start, dict) and start.get("method"):
+        seed = f", seed {start['puiseux_seed']}" if "puiseux_seed" in start else ""
+        lines.append(f"  start        {start['method']}{seed}")
     if prov.get("checks"):
         for key, val in prov["checks"].items():
             lines.append(f"  check        {key}: {val}")

@@ -18,7 +18,8 @@ Built-in models (:func:`builtin_model`):
 
 User models (:func:`load_model`) are JSON files
 ``{"name": ..., "variables": [...], "equations": [...]}`` with optional ``dim``, ``degree``,
-``description`` and ``provenance`` (an object); any other key is an error.  Equations are
+``description`` and ``provenance`` (an object), ``symmetry`` and ``parametrization`` (which
+help gfan, :mod:`tropdeg.tropical.user_fan`); any other key is an error.  Equations are
 homogeneous polynomials with rational coefficients, written with ``^`` or ``**``, and read by
 the strict parser :mod:`tropdeg.backends.polytext` (never evaluated).  Limits, each a one-line
 :class:`~tropdeg.errors.ModelError`: at most :data:`MAX_VARIABLES` variables and
@@ -44,6 +45,9 @@ from tropdeg.errors import ModelError
 if TYPE_CHECKING:
     import sympy
 
+    from tropdeg.tropical.start import Parametrization
+    from tropdeg.tropical.symmetry import SignedPermutation
+
 __all__ = [
     "BUILTIN_NAMES",
     "MATRIX_VARIABLES",
@@ -68,8 +72,19 @@ MAX_EQUATIONS = 10_000
 """The most equations a user model may have."""
 MAX_NAME = 200
 """The most characters of a model name and of a variable name."""
-MODEL_KEYS = ("name", "variables", "equations", "dim", "degree", "description", "provenance")
-"""The keys a model file may have."""
+MODEL_KEYS = (
+    "name",
+    "variables",
+    "equations",
+    "dim",
+    "degree",
+    "description",
+    "provenance",
+    "symmetry",
+    "parametrization",
+)
+"""The keys a model file may have.  ``symmetry`` (:mod:`tropdeg.tropical.symmetry`) and
+``parametrization`` (:mod:`tropdeg.tropical.start`) help gfan compute trop(X) (issue 14)."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +102,11 @@ class Model:
     degree: int | None = None
     description: str = ""
     provenance: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    symmetry: tuple[SignedPermutation, ...] = ()
+    """Generators of a group of signed permutations of the variables that fix the ideal,
+    as declared (verified exactly before gfan uses them)."""
+    parametrization: Parametrization | None = None
+    """A parametrisation of X, as declared (its points are checked to lie on X)."""
 
     @property
     def ambient_dim(self) -> int:
@@ -144,6 +164,16 @@ class Model:
             "degree": self.degree,
             "description": self.description,
             "provenance": self.provenance,
+            **(
+                {"symmetry": [g.to_json(self.variables) for g in self.symmetry]}
+                if self.symmetry
+                else {}
+            ),
+            **(
+                {"parametrization": self.parametrization.to_json()}
+                if self.parametrization is not None
+                else {}
+            ),
         }
 
 
@@ -301,7 +331,7 @@ def _model_from_dict(data: Any, where: str) -> Model:
     if missing:
         raise ModelError(f"{where}: missing key(s) {', '.join(missing)}")
     try:
-        return model_from_equations(
+        model = model_from_equations(
             data["name"],
             data["variables"],
             data["equations"],
@@ -310,6 +340,22 @@ def _model_from_dict(data: Any, where: str) -> Model:
             description=data.get("description", ""),
             provenance=data.get("provenance", {"source": where}),
         )
+        if "symmetry" in data or "parametrization" in data:
+            import dataclasses
+
+            from tropdeg.tropical.start import parse_parametrization
+            from tropdeg.tropical.symmetry import parse_symmetry
+
+            model = dataclasses.replace(
+                model,
+                symmetry=parse_symmetry(data.get("symmetry", []), model.variables),
+                parametrization=(
+                    None
+                    if data.get("parametrization") is None
+                    else parse_parametrization(data["parametrization"], model.variables)
+                ),
+            )
+        return model
     except ModelError as exc:
         raise ModelError(f"{where}: {exc}") from None
 

@@ -254,6 +254,7 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
     checks["pure"] = "yes (gfan PURE 1)"
     fan = Fan.from_gfan_text(text, Convention.MAX)
     say(f"  {len(fan.maximal_cones)} maximal cones; checking balancing and caching ...")
+    fan.face_lattice()  # once: the min-convention copy below and write_fan reuse it
     stabilizer = stabilizer_of_model(model)
     checks["hilbert"] = _check_hilbert(model, fan, stabilizer)
     provenance = {

@@ -1,0 +1,246 @@
+"""Symmetry groups of a user's ideal: signed permutations of the variables, verified exactly.
+
+A model file may declare ``"symmetry": [g1, g2, ...]``, generators of a group that maps the
+ideal I into itself.  Each generator lists, in the order of ``"variables"``, the image of each
+variable: a variable name, optionally with a minus sign (``"-p124"``), or a 0-based index.  The
+generator g substitutes ``x_i -> s_i * x_g(i)`` (s_i = -1 for a minus sign, else +1); this is
+gfan's convention for ``_tropicaltraverse --symmetry --symsigns``.
+
+Signs matter for the ideal, not for trop(X): a sign change x_i -> -x_i is the action of a
+point of the torus {+-1}^n, which fixes trop(X), so the permutation part of g is a symmetry of
+trop(X) whenever g (with its signs) fixes I.  The Plücker relations need them: the
+transposition of the indices 1, 2 maps p_{13} to p_{23} but p_{12} to p_{21} = -p_{12}.
+
+Verification (:func:`verify`) is exact, over Q: a reduced Gröbner basis of I (sympy,
+grevlex) is computed once, and every substituted generator g(f_j) must reduce to zero modulo
+it.  Since g is an invertible linear substitution, g(I) ⊆ I implies g(I) = I (the Hilbert
+functions agree).  A false symmetry is refused with a one-line :class:`ModelError` before gfan
+runs.  gfan checks the same again (``_tropicaltraverse`` aborts on a generator that does not
+fix the ideal).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+from tropdeg.errors import ModelError
+
+__all__ = [
+    "SignedPermutation",
+    "Verified",
+    "canonical",
+    "group_order",
+    "parse_symmetry",
+    "symmetry_hash",
+    "verify",
+]
+
+MAX_GENERATORS = 100
+"""The most generators a declared symmetry group may have."""
+
+Terms = Mapping[tuple[int, ...], Fraction | int]
+
+
+@dataclass(frozen=True)
+class SignedPermutation:
+    """The substitution x_i -> signs[i] * x_images[i] of the variables (0-based)."""
+
+    images: tuple[int, ...]
+    signs: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.images)
+        if sorted(self.images) != list(range(n)) or len(self.signs) != n:
+            raise ModelError("a symmetry generator must be a permutation of the variables")
+        if any(s not in (1, -1) for s in self.signs):
+            raise ModelError("a symmetry generator's signs must be +1 or -1")
+
+    @property
+    def is_pure(self) -> bool:
+        """No sign changes."""
+        return all(s == 1 for s in self.signs)
+
+    def apply(self, terms: Terms) -> dict[tuple[int, ...], Fraction]:
+        """The polynomial f(g(x)) for f given by its terms ``{exponents: coefficient}``."""
+        out: dict[tuple[int, ...], Fraction] = {}
+        n = len(self.images)
+        for m, c in terms.items():
+            e = [0] * n
+            sign = 1
+            for i, k in enumerate(m):
+                if k:
+                    e[self.images[i]] += k
+                    if self.signs[i] < 0 and k % 2:
+                        sign = -sign
+            key = tuple(e)
+            out[key] = out.get(key, Fraction(0)) + sign * Fraction(c)
+        return {m: c for m, c in out.items() if c}
+
+    def to_json(self, variables: Sequence[str]) -> list[str]:
+        """The generator as in a model file: the signed image name of each variable."""
+        return [
+            ("-" if s < 0 else "") + variables[j]
+            for j, s in zip(self.images, self.signs, strict=True)
+        ]
+
+
+def parse_symmetry(data: Any, variables: Sequence[str]) -> tuple[SignedPermutation, ...]:
+    """The generators of a model file's ``"symmetry"`` (see the module docstring).
+
+    Raises a one-line :class:`ModelError` for anything but a list of lists, one entry per
+    variable, of (optionally negated) variable names or 0-based indices that form a
+    permutation.  The identity is dropped.
+    """
+    n = len(variables)
+    index = {v: i for i, v in enumerate(variables)}
+    if not isinstance(data, list):
+        raise ModelError(
+            '"symmetry" must be a list of generators, each the list of the images of the '
+            'variables, e.g. [["x2", "x1", "x3"]]'
+        )
+    if len(data) > MAX_GENERATORS:
+        raise ModelError(f'"symmetry" has {len(data)} generators; the limit is {MAX_GENERATORS}')
+    out: list[SignedPermutation] = []
+    for k, gen in enumerate(data):
+        where = f'"symmetry" generator {k + 1}'
+        if not isinstance(gen, list) or len(gen) != n:
+            raise ModelError(f"{where} must list the images of all {n} variables, in order")
+        images, signs = [], []
+        for entry in gen:
+            if isinstance(entry, bool):
+                raise ModelError(f"{where} has the entry {entry!r}; give variable names")
+            if isinstance(entry, int):
+                if not 0 <= entry < n:
+                    raise ModelError(f"{where} has the index {entry}, not in 0..{n - 1}")
+                images.append(entry)
+                signs.append(1)
+                continue
+            if not isinstance(entry, str):
+                raise ModelError(f"{where} has an entry that is not a variable name")
+            name = entry.strip()
+            sign = 1
+            if name.startswith("-"):
+                sign, name = -1, name[1:].strip()
+            elif name.startswith("+"):
+                name = name[1:].strip()
+            if name not in index:
+                shown = entry if len(entry) <= 40 else entry[:36] + "..."
+                raise ModelError(f"{where} has {shown!r}, which is not a variable")
+            images.append(index[name])
+            signs.append(sign)
+        if sorted(images) != list(range(n)):
+            missing = next(variables[i] for i in range(n) if i not in images)
+            raise ModelError(
+                f"{where} is not a permutation of the variables: no variable maps to {missing!r}"
+            )
+        g = SignedPermutation(tuple(images), tuple(signs))
+        if g.images != tuple(range(n)) or not g.is_pure:
+            out.append(g)
+    return tuple(out)
+
+
+def canonical(generators: Sequence[SignedPermutation]) -> list[list[int]]:
+    """Generators as lists of signed 1-based images, for hashing and provenance."""
+    return [[s * (j + 1) for j, s in zip(g.images, g.signs, strict=True)] for g in generators]
+
+
+def symmetry_hash(generators: Sequence[SignedPermutation]) -> str:
+    """sha256 of :func:`canonical` (the order of the generators counts: gfan reads them so)."""
+    text = json.dumps(canonical(generators), separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def group_order(generators: Sequence[SignedPermutation]) -> int:
+    """The order of the group of permutations (signs forgotten) that the generators generate:
+    the group that acts on trop(X)."""
+    if not generators:
+        return 1
+    from sympy.combinatorics import Permutation, PermutationGroup
+
+    return int(PermutationGroup([Permutation(list(g.images)) for g in generators]).order())
+
+
+@dataclass(frozen=True)
+class Verified:
+    """A symmetry group checked exactly: its generators, order and how it was checked."""
+
+    generators: tuple[SignedPermutation, ...]
+    order: int
+    method: str
+    seconds: float
+
+    def provenance(self, variables: Sequence[str]) -> dict[str, Any]:
+        """What the cache file records about the group."""
+        return {
+            "generators": [g.to_json(variables) for g in self.generators],
+            "gfan_permutations": [list(g.images) for g in self.generators],
+            "gfan_signs": [list(g.signs) for g in self.generators],
+            "order": self.order,
+            "verified": self.method,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+def _groebner(polys: Sequence[Terms], n: int) -> Any:
+    import sympy
+
+    gens = sympy.symbols(f"x0:{n}")
+    ps = [_sympy_poly(p, gens) for p in polys]
+    return gens, sympy.groebner(ps, *gens, order="grevlex", domain="QQ")
+
+
+def _sympy_poly(terms: Terms, gens: Any) -> Any:
+    import sympy
+
+    return sympy.Poly.from_dict(
+        {
+            m: sympy.Rational(Fraction(c).numerator, Fraction(c).denominator)
+            for m, c in terms.items()
+        },
+        *gens,
+        domain="QQ",
+    )
+
+
+def _fails(
+    generators: Sequence[SignedPermutation], polys: Sequence[Terms], basis: Any, gens: Any
+) -> tuple[int, int] | None:
+    """(generator, equation) of the first g(f_j) not in I, or None."""
+    for k, g in enumerate(generators):
+        for j, f in enumerate(polys):
+            image = _sympy_poly(g.apply(f), gens)
+            _, rem = basis.reduce(image)
+            if not rem.is_zero:
+                return k, j
+    return None
+
+
+def verify(generators: Sequence[SignedPermutation], polys: Sequence[Terms], n: int) -> Verified:
+    """Check exactly that every generator maps the ideal of ``polys`` into itself.
+
+    ``polys`` are the generators f_j of I as ``{exponents: coefficient}`` in n variables.
+    Raises a one-line :class:`ModelError` naming the first generator and equation with
+    g(f_j) not in I.
+    """
+    import time
+
+    start = time.monotonic()
+    gens, basis = _groebner(polys, n)
+    bad = _fails(generators, polys, basis, gens)
+    if bad is not None:
+        k, j = bad
+        raise ModelError(
+            f'"symmetry" generator {k + 1} is not a symmetry of the ideal: it maps equation '
+            f"{j + 1} outside the ideal (exact check: the image does not reduce to 0 modulo a "
+            "Groebner basis over Q); fix the generator or its signs, or remove it"
+        )
+    method = (
+        f"exact over Q: each g(f_j) reduces to 0 modulo a grevlex Groebner basis of "
+        f"{len(basis.exprs)} polynomials (sympy)"
+    )
+    return Verified(tuple(generators), group_order(generators), method, time.monotonic() - start)

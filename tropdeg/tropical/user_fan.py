@@ -1,0 +1,225 @@
+"""trop(X) of a user's ideal at scale: its symmetry, a parametrised start, progress.
+
+:mod:`tropdeg.tropical.variety` calls this module to compute the fan of a user model with more
+than one equation:
+
+1. A declared ``"symmetry"`` is verified exactly (:func:`tropdeg.tropical.symmetry.verify`);
+   a false one is refused with one line before gfan runs.
+2. The starting pair: from a declared ``"parametrization"`` (:mod:`tropdeg.tropical.start`: a
+   random point over Puiseux series, checked to lie on X, then ``_initialforms --pair``),
+   otherwise ``gfan _tropicalstartingcone``.
+3. ``gfan _tropicaltraverse`` with ``--symmetry --symsigns`` when there is a group, and
+   ``--log1``, whose lines give the number of maximal cones (orbits, with a group) found so
+   far (:class:`Progress`).  With a group gfan prints every cone as well as the orbits, so the
+   full fan is read directly (:meth:`~tropdeg.tropical.fan.Fan.from_gfan_text` also expands
+   orbits when only those are present).
+
+The cache key (:func:`fan_key`) is the ideal's hash for a plain model (as before) and a hash
+of the ideal, the symmetry generators and the parametrisation otherwise: a change of any of
+them computes the fan anew, so a wrong symmetry or parametrisation is refused and never
+served from the cache.  The fan itself does not depend on them (:func:`cone_signature`
+compares two fans; the tests compare a fan computed with symmetry with one computed
+without).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from tropdeg.backends.gfan import GfanRun
+    from tropdeg.models.model import Model
+    from tropdeg.tropical.fan import Fan
+    from tropdeg.tropical.symmetry import Verified
+
+__all__ = [
+    "Checked",
+    "Progress",
+    "check_inputs",
+    "cone_signature",
+    "fan_key",
+    "same_fan",
+    "traverse",
+]
+
+Say = Callable[[str], None]
+
+
+def fan_key(model: Model) -> str:
+    """The cache key of a user model's fan: the ideal, its symmetry and its parametrisation.
+
+    A model with neither keeps the key it always had, :meth:`Model.ideal_hash`.
+    """
+    symmetry = getattr(model, "symmetry", ())
+    param = getattr(model, "parametrization", None)
+    if not symmetry and param is None:
+        return model.ideal_hash()
+    from tropdeg.tropical.symmetry import canonical
+
+    data = {
+        "ideal": model.ideal_hash(),
+        "symmetry": canonical(symmetry),
+        "parametrization": None if param is None else param.canonical(),
+    }
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _terms(model: Model) -> list[dict[tuple[int, ...], Any]]:
+    from tropdeg.backends import polytext
+
+    return [polytext.parse(eq, model.variables) for eq in model.equations]
+
+
+@dataclass(frozen=True)
+class Checked:
+    """The declared symmetry and parametrisation of a model, both verified."""
+
+    symmetry: Verified | None
+    provenance: dict[str, Any]
+
+
+def check_inputs(model: Model, say: Say) -> Checked:
+    """Verify the model's symmetry (exactly) and that its parametrisation lands on X.
+
+    Raises a one-line :class:`ModelError` for either; nothing has been computed or cached.
+    """
+    import random
+
+    from tropdeg.tropical import start, symmetry
+
+    prov: dict[str, Any] = {}
+    verified = None
+    equations = _terms(model)
+    gens = getattr(model, "symmetry", ())
+    if gens:
+        say(f"checking the {len(gens)} symmetry generator(s) exactly ...")
+        verified = symmetry.verify(gens, equations, len(model.variables))
+        say(
+            f"  a group of order {verified.order} fixes the ideal (verified in "
+            f"{verified.seconds:.1f} s); gfan traverses up to symmetry"
+        )
+        prov["symmetry"] = verified.provenance(model.variables)
+    param = getattr(model, "parametrization", None)
+    if param is not None:
+        point, _ = start.random_point(param, random.Random(0))
+        start.check_on_variety(equations, point)
+        prov["parametrization"] = {
+            **param.to_json(),
+            "checked": "a random point over Q{{s}} satisfies every equation exactly",
+        }
+    return Checked(verified, prov)
+
+
+class Progress:
+    """Turns gfan's ``--log1`` lines into lines of progress, at most one every ``every`` s.
+
+    gfan prints ``Completed facets: N`` as the traversal goes: N maximal cones (orbits of
+    them, with a symmetry group) found so far.
+    """
+
+    _FACETS = re.compile(r"Completed facets:\s*(\d+)")
+
+    def __init__(self, say: Say, *, orbits: bool, every: float = 5.0) -> None:
+        self.say = say
+        self.orbits = orbits
+        self.every = every
+        self.start = time.monotonic()
+        self.last = self.start
+        self.facets = 0
+
+    def __call__(self, line: str) -> None:
+        m = self._FACETS.search(line)
+        if m is None:
+            return
+        self.facets = int(m.group(1))
+        now = time.monotonic()
+        if now - self.last >= self.every:
+            self.last = now
+            self.say(f"  {self.describe()} after {now - self.start:.0f} s")
+
+    def describe(self) -> str:
+        what = "orbits of maximal cones" if self.orbits else "maximal cones"
+        return f"{self.facets} {what} found so far"
+
+
+def traverse(
+    model: Model, ideal_text: str, checked: Checked, say: Say
+) -> tuple[list[GfanRun], dict[str, Any]]:
+    """The gfan runs that compute trop(X) of a model of several equations, and provenance.
+
+    The last run's output is the fan in gfan's text format.
+    """
+    from tropdeg.backends import gfan
+    from tropdeg.tropical import start
+
+    n = len(model.variables)
+    runs: list[GfanRun] = []
+    prov: dict[str, Any] = dict(checked.provenance)
+    param = getattr(model, "parametrization", None)
+    if param is not None:
+        say("gfan _krulldimension, then a starting cone from the parametrisation ...")
+        krun = gfan.run_timed(["_krulldimension"], f"{gfan.gfan_ring(n)}\n{ideal_text}\n")
+        krull = int(krun.output.strip().split()[-1])
+        found = start.find_start(param, _terms(model), n, ideal_text, krull, say=say)
+        runs += [krun, *found.runs]
+        pair_text = found.pair.output
+        prov["start"] = found.provenance()
+    else:
+        say(
+            "gfan _tropicalstartingcone ... (this can take long for large ideals; a "
+            '"parametrization" in the model file avoids it)'
+        )
+        first = gfan.run_timed(["_tropicalstartingcone"], f"{gfan.gfan_ring(n)}\n{ideal_text}\n")
+        runs.append(first)
+        pair_text = first.output
+        prov["start"] = {"method": "gfan _tropicalstartingcone"}
+        say(f"  found a starting cone in {first.seconds:.1f} s")
+    group = checked.symmetry
+    perms = [list(g.images) for g in group.generators] if group else None
+    signs = [list(g.signs) for g in group.generators] if group else None
+    progress = Progress(say, orbits=group is not None)
+    say("gfan _tropicaltraverse" + (f" --symmetry (order {group.order})" if group else "") + " ...")
+    run = gfan.tropical_traverse(pair_text, perms, progress=progress, signs=signs, log=True)
+    runs.append(run)
+    say(f"  {progress.describe()}; done in {run.seconds:.1f} s")
+    if group is None:
+        prov["symmetry"] = {"generators": [], "order": 1}
+    return runs, prov
+
+
+# --------------------------------------------------------------------------- comparing fans
+
+
+def cone_signature(fan: Fan) -> dict[frozenset[tuple[int, ...]], int]:
+    """The maximal cones of a fan as sets of rays reduced modulo the lineality space, with
+    their multiplicities: equal for two fans iff they are the same weighted fan (whatever
+    the order of rays and cones)."""
+    from tropdeg.tropical.fan import _reducer
+
+    reduce = _reducer(fan.ambient_dim, [list(v) for v in fan.lineality])
+    rays = [reduce(r) for r in fan.rays]
+    return {
+        frozenset(rays[i] for i in cone): m
+        for cone, m in zip(fan.maximal_cones, fan.multiplicities, strict=True)
+    }
+
+
+def same_fan(a: Fan, b: Fan) -> bool:
+    """Whether two fans are the same weighted fan (same convention, rays up to order)."""
+    if a.convention is not b.convention or a.ambient_dim != b.ambient_dim:
+        return False
+    if len(a.lineality) != len(b.lineality):
+        return False
+    from tropdeg.tropical.fan import _reducer
+
+    reduce_a = _reducer(a.ambient_dim, [list(v) for v in a.lineality])
+    if any(any(reduce_a(v)) for v in b.lineality):  # the same lineality space
+        return False
+    return cone_signature(a) == cone_signature(b)
