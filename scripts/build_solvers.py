@@ -1,0 +1,58 @@
+#!/usr/bin/env python3
+"""Regenerate every shipped solver template (tropdeg/solvers/data/*.json).
+
+Each built-in problem of ``tropdeg.solvers.builtin`` is rebuilt from its model and
+configuration by the generator of ``tropdeg.solvers.template`` (Macaulay2 for the quotient
+basis over Z/p): the same prime and seed give the same template.  Usage:
+
+    python scripts/build_solvers.py               # all
+    python scripts/build_solvers.py fEl fEf       # some
+    python scripts/build_solvers.py --budget 300  # seconds of greedy row removal per action
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def main(argv: list[str] | None = None) -> int:
+    from tropdeg.solvers.builtin import BUILTIN, spec, template_path
+    from tropdeg.solvers.template import PRIME, build_template, problem_from_model
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("names", nargs="*", help="built-in solvers (default: all)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--prime", type=int, default=PRIME)
+    ap.add_argument("--budget", type=float, default=300.0)
+    args = ap.parse_args(argv)
+    names = args.names or [s.name for s in BUILTIN]
+    for name in names:
+        s = spec(name)
+        t0 = time.monotonic()
+        prob = problem_from_model(s.name, s.model, s.config, s.camera, s.description)
+        tpl = build_template(
+            prob,
+            p=args.prime,
+            seed=args.seed,
+            budget=args.budget,
+            log=lambda msg: print(msg, flush=True),
+        )
+        tpl.write(template_path(name))
+        published = ", ".join(
+            f"{k} {v}"
+            for k, v in (("paper", s.paper), ("autogen", s.autogen), ("Martyushev", s.martyushev))
+            if v
+        )
+        print(
+            f"{name}: template {tpl.shape[0]}×{tpl.shape[1]}, |B| = {len(tpl.basis)}, action "
+            f"γ{tpl.action + 1}, {time.monotonic() - t0:.1f} s"
+            + (f" (published: {published})" if published else ""),
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

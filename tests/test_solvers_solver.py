@@ -1,0 +1,185 @@
+"""tropdeg.solvers.solver: synthetic scenes with known truth, PoseLib as a peer, bad input."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from tropdeg.errors import SolverError
+from tropdeg.experiments.scenes import generate
+from tropdeg.solvers import builtin_solver
+from tropdeg.solvers.online import relative_residuals
+
+
+def _errors(out, truth_f: np.ndarray, truth_lam: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """log10 relative errors (λ, f) of the real solution closest to the truth, per scene."""
+    errs = []
+    for b in range(len(truth_f)):
+        sol = out[b]
+        if not sol.real.any():
+            errs.append((0.0, 0.0))
+            continue
+        el = np.abs(sol.lam[sol.real, 0] - truth_lam[b]) / abs(truth_lam[b])
+        ef = np.abs(sol.f[sol.real] - truth_f[b]) / truth_f[b]
+        i = int(np.argmin(el + ef))
+        errs.append((np.log10(el[i] + 1e-300), np.log10(ef[i] + 1e-300)))
+    return np.array(errs)
+
+
+def test_f_e_lambda_finds_the_truth_on_noise_free_scenes() -> None:
+    """Section 5.2's scenes: the true (f, λ) is among the real solutions (Figure 1)."""
+    scenes = generate("noise-free", 300, seed=12)
+    out = builtin_solver("fEl").solve_batch(scenes.pairs)
+    err = _errors(out, scenes.f, scenes.lam)
+    assert np.median(err[:, 0]) <= -9 and np.median(err[:, 1]) <= -9
+    assert np.mean(err.max(axis=1) < -6) >= 0.98
+    assert not out.failed.any()
+
+
+def test_f_e_lambda_returns_the_true_x_and_e() -> None:
+    scenes = generate("noise-free", 20, seed=3)
+    solver = builtin_solver("fEl")
+    for b in range(20):
+        sol = solver.solve(scenes.pairs[b])
+        assert len(sol) == 23
+        cos = [abs(np.vdot(sol.X[s], scenes.X[b])) for s in np.flatnonzero(sol.real)]
+        best = int(np.flatnonzero(sol.real)[int(np.argmax(cos))])
+        assert max(cos) == pytest.approx(1, abs=1e-8)
+        assert sol.E is not None
+        assert abs(abs(np.vdot(sol.E[best], scenes.E[b])) - 1) < 1e-8
+        assert sol.residual[best] < 1e-8
+
+
+def _shared_focal_pairs(scenes) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The scenes' pairs with the right image undistorted and seen through the left's f."""
+    right = scenes.pairs[:, :, 1, :]
+    r2 = np.sum(right**2, axis=-1)
+    undist = right / (1 + scenes.lam[:, None] * r2)[..., None]
+    pairs = scenes.pairs.copy()
+    pairs[:, :, 1, :] = undist * scenes.f[:, None, None]
+    return pairs
+
+
+def test_shared_focal_length_finds_the_truth() -> None:
+    scenes = generate("noise-free", 100, seed=5, n_points=6)
+    pairs = _shared_focal_pairs(scenes)
+    out = builtin_solver("fEf").solve_batch(pairs)
+    found = 0
+    for b in range(100):
+        sol = out[b]
+        f = sol.f[sol.real]
+        if f.size and np.min(np.abs(f - scenes.f[b]) / scenes.f[b]) < 1e-6:
+            found += 1
+    assert found >= 98
+
+
+def test_shared_focal_length_agrees_with_poselib() -> None:
+    """PoseLib's shared_focal_relpose_6pt (an independent C++ solver) on the same scenes.
+
+    Every PoseLib solution that fits the six pairs (epipolar residual < 1e-10) is one of
+    ours, with the same f and E; PoseLib's other outputs fit the data less well than ours
+    (these scenes' optical axes meet, x33 = 0, which its elimination handles less well).
+    """
+    poselib = pytest.importorskip("poselib")
+    scenes = generate("noise-free", 30, seed=8, n_points=6)
+    pairs = _shared_focal_pairs(scenes)
+    ours = builtin_solver("fEf").solve_batch(pairs)
+    fitting = matched = 0
+    for b in range(30):
+        x_left = np.c_[pairs[b, :, 0, :], np.ones(6)]
+        x_right = np.c_[pairs[b, :, 1, :], np.ones(6)]
+        mine = ours[b]
+        assert mine.f is not None and mine.E is not None
+        for ip in poselib.shared_focal_relpose_6pt(x_right, x_left):  # x2ᵀ F x1 = 0, x2 left
+            f = ip.camera1.focal()
+            rot, t = np.asarray(ip.pose.R), np.asarray(ip.pose.t)
+            e = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]]) @ rot
+            e /= np.linalg.norm(e)
+            k = np.diag([1 / f, 1 / f, 1])
+            fmat = k @ e @ k
+            epi = np.abs(np.einsum("ni,ij,nj->n", x_left, fmat, x_right)).max()
+            if epi / np.linalg.norm(fmat) > 1e-10:
+                continue
+            fitting += 1
+            close = np.abs(mine.f - f) / f < 1e-5
+            if any(abs(abs(np.vdot(mine.E[s], e)) - 1) < 1e-6 for s in np.flatnonzero(close)):
+                matched += 1
+    assert fitting >= 25
+    assert matched == fitting
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (np.zeros((6, 2, 2)), "too few"),
+        (np.zeros((8, 2, 2)), "too many"),
+        (np.zeros((7, 2)), "shape"),
+    ],
+)
+def test_wrong_shapes_are_refused(bad: np.ndarray, message: str) -> None:
+    with pytest.raises(SolverError, match=message):
+        builtin_solver("fEl").solve(bad)
+
+
+def test_nan_repeated_and_rank_deficient_input_is_refused() -> None:
+    solver = builtin_solver("fEl")
+    pairs = generate("noise-free", 1, seed=1).pairs[0]
+    nan = pairs.copy()
+    nan[2, 0, 1] = np.nan
+    with pytest.raises(SolverError, match="NaN"):
+        solver.solve(nan)
+    inf = pairs.copy()
+    inf[0, 1, 0] = np.inf
+    with pytest.raises(SolverError, match="infinite"):
+        solver.solve(inf)
+    rep = pairs.copy()
+    rep[4] = rep[1]
+    with pytest.raises(SolverError, match="repeat"):
+        solver.solve(rep)
+    # seven pairs on one line through the origin in both images: rank-deficient C
+    t = np.linspace(0.1, 0.7, 7)
+    line = np.stack([np.stack([t, 2 * t], -1), np.stack([t, 2 * t], -1)], axis=1)
+    with pytest.raises(SolverError, match="rank-deficient"):
+        solver.solve(line)
+
+
+def test_a_degenerate_batch_instance_is_flagged() -> None:
+    solver = builtin_solver("fEl")
+    pairs = generate("noise-free", 3, seed=2).pairs
+    t = np.linspace(0.1, 0.7, 7)
+    pairs[1] = np.stack([np.stack([t, 2 * t], -1), np.stack([t, 2 * t], -1)], axis=1)
+    out = solver.solve_batch(pairs)
+    assert out.failed.tolist() == [False, True, False]
+    assert np.isnan(out.X[1]).all() and not out.real[1].any()
+
+
+def test_the_exact_system_vanishes_at_the_numerical_solutions() -> None:
+    """system(): exact rational equations in γ; the float solver's points satisfy them."""
+    rng = np.random.default_rng(4)
+    solver = builtin_solver("fEl")
+    ints = rng.integers(-9, 10, size=(7, 2, 2))
+    rational = [[[Fraction(int(v), 7) for v in pt] for pt in pair] for pair in ints]
+    system = solver.system(rational)
+    assert system.variables == ("g1", "g2", "g3", "g4")
+    assert len(system.polynomials) == len(solver.problem.generators)
+    polys = system.sympy()
+    kern = np.array([[float(v) for v in row] for row in system.kernel])
+    sols = solver.solve(ints / 7.0)
+    assert len(sols) == 23
+    checked = 0
+    coords_of = solver.problem.coordinates
+    for s in np.flatnonzero(sols.real):
+        x, lam = sols.X[s], sols.lam[s]
+        m = np.array(
+            [x[c.row - 1, c.col - 1] * np.prod(lam ** np.array(c.alpha)) for c in coords_of]
+        )
+        coords = np.linalg.lstsq(kern, m, rcond=None)[0]
+        gam = coords[:-1] / coords[-1]
+        vals = [complex(p.eval(dict(zip(p.gens, gam, strict=True)))) for p in polys[:5]]
+        scale = max(1.0, float(np.abs(gam).max())) ** 4
+        assert max(abs(v) for v in vals) < 1e-6 * scale
+        checked += 1
+    assert checked >= 1
+    assert relative_residuals(solver.problem, sols.m).max() < 1e-6

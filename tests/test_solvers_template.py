@@ -1,0 +1,97 @@
+"""tropdeg.solvers.template: the generator over Z/p; |B| = tropdeg's degree; shipped data."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from tropdeg.errors import SolverError
+from tropdeg.solvers import BUILTIN, builtin_solver
+from tropdeg.solvers.builtin import spec, template_path
+from tropdeg.solvers.online import load_template
+
+NAMES = [s.name for s in BUILTIN if template_path(s.name).exists()]
+
+
+def _m2() -> bool:
+    return shutil.which("M2") is not None
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_basis_size_is_tropdegs_degree(name: str) -> None:
+    """|B| of the shipped template equals tropdeg.degree of the same X_[u] (a finding if not)."""
+    from tropdeg.degree import degree
+
+    s = spec(name)
+    tpl = builtin_solver(name).template
+    assert len(tpl.basis) == degree(s.model, s.config).degree
+    assert tpl.provenance["degree_tropdeg"] == len(tpl.basis)
+
+
+def test_sizes_against_the_published_ones() -> None:
+    """f+E+λ no larger than the paper's 103×126; no larger than autogen where it applies."""
+    shape = {n: builtin_solver(n).template.shape for n in NAMES}
+    assert shape["fEl"][0] <= 103 and shape["fEl"][1] <= 126
+    assert shape["fEf"][0] <= 31 and shape["fEf"][1] <= 50
+    assert shape["Efl"][0] <= 51 and shape["Efl"][1] <= 70
+    for n in NAMES:
+        s = builtin_solver(n).template.shape
+        assert s[1] - s[0] == len(builtin_solver(n).template.basis)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_provenance_is_complete(name: str) -> None:
+    prov = builtin_solver(name).template.provenance
+    for key in ("generator_version", "prime", "seed", "model", "config", "expanded_shape"):
+        assert key in prov
+    assert prov["model"] == spec(name).model
+
+
+def test_a_tampered_template_is_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    data = json.loads(template_path("fEl").read_text())
+    data["rows"][0][1][0] += 1
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(SolverError, match="checksum"):
+        load_template(bad)
+    data = json.loads(template_path("fEl").read_text())
+    data["sha256"] = "0" * 64
+    bad.write_text(json.dumps(data))
+    with pytest.raises(SolverError, match="checksum"):
+        load_template(bad)
+    bad.write_text('{"format": "something else"}')
+    with pytest.raises(SolverError, match="not a tropdeg solver template"):
+        load_template(bad)
+
+
+def test_the_generic_instance_mod_p_is_zero_dimensional_with_the_right_count() -> None:
+    """The random instance over Z/p of f+E+λ: 4 unknowns, 15 polynomials (Theorem 3.10)."""
+    from tropdeg.solvers.template import PRIME, random_instance_mod_p
+
+    prob = builtin_solver("fEl").problem
+    kernel, polys = random_instance_mod_p(prob, PRIME, np.random.default_rng(7))
+    assert kernel.shape == (12, 5)
+    assert len(polys) == len(prob.generators)
+    assert [max(sum(e) for e in q) for q in polys][:10] == [2, 2, 2, 3, 3, 4, 4, 4, 4, 4]
+
+
+@pytest.mark.macaulay2
+@pytest.mark.skipif(not _m2(), reason="needs Macaulay2")
+def test_a_fresh_build_reproduces_the_shipped_sizes() -> None:
+    """The generator run again (one action variable, small problems) gives the same sizes."""
+    from tropdeg.solvers.template import build_template
+
+    for name, action in (
+        ("fEf", None),
+        ("F", None),
+        ("fEl", builtin_solver("fEl").template.action),
+    ):
+        prob = builtin_solver(name).problem
+        shipped = builtin_solver(name).template
+        actions = None if action is None else [action]
+        tpl = build_template(prob, seed=shipped.provenance["seed"], actions=actions, budget=30)
+        assert len(tpl.basis) == prob.degree
+        assert tpl.shape[0] <= shipped.shape[0] + 2, name

@@ -1,0 +1,48 @@
+"""Minimal solvers for X_[u] ∩ L: elimination templates over Z/p and a numpy online solver.
+
+Section 5 of Kileel–Kukelova–Pajdla–Sturmfels turns one degree into a solver: dim X_[u] point
+pairs give linear constraints c^T m = 0 (eqs. (6), (9)); m = γ_1 n_1 + … + n_k on their null
+space (26); an elimination template built once over Z/p (:mod:`tropdeg.solvers.template`)
+gives, online, the action matrix on the quotient basis B (|B| = deg X_[u]) whose eigenvectors
+are the solutions (:mod:`tropdeg.solvers.online`).  Focal lengths come from (27) and
+Lemma 5.1, distortions from the ratio of duplicated coordinates (:mod:`tropdeg.solvers.camera`).
+
+API (one calling shape for all solvers, PoseLib-like)::
+
+    import tropdeg.solvers as ts
+    solver = ts.builtin_solver("fEl")          # or ts.Solver.from_file("my_solver.json")
+    sols = solver.solve(pairs)                 # pairs: (n, 2, 2) [[u_l, v_l], [u_r, v_r]]
+    sols.X, sols.E, sols.f, sols.lam           # (S, 3, 3), (S, 3, 3)|None, (S,)|None, (S, r)
+    sols.real, sols.residual                   # (S,) bool, (S,) relative residual in I(X_[u])
+    sols.real_solutions()                      # [{"X", "E", "f", "lambda", "residual"}, ...]
+    batch = solver.solve_batch(pairs_b)        # pairs_b: (B, n, 2, 2); the same arrays with a
+    batch.failed                               # leading B, and (B,) failure flags
+    system = solver.system(pairs_rational)     # exact equations of X_[u] ∩ L (for msolve):
+    system.variables, system.polynomials       # names g1..gn, polynomial strings over QQ
+
+The left camera (``pairs[:, 0]``) multiplies the rows of X, the right one the columns, as in
+``tropdeg config radial``; for f+E+λ the left camera has f and the right one λ:
+(u_l, v_l, 1) X (u_r, v_r, 1 + λ(u_r² + v_r²))ᵀ = 0 with X = diag(1/f, 1/f, 1) E.
+
+Built-in solvers (:func:`builtin_names`): ``fEl`` (f+E+λ, G′_[v], 7 pairs, 23), ``Fl``
+(8pt F+λ, 16), ``Fl1l2`` (9pt F+λ1λ2, 24), ``El`` (6pt E+λ, 52), ``Efl`` (7pt E+fλ, G″_[v],
+19), ``fEf`` (6pt shared focal length, G, 15), ``F`` (7pt F, 3).  Bad input (repeated points,
+a wrong number of pairs, NaN/inf, rank-deficient constraints) raises
+:class:`~tropdeg.errors.SolverError`; a degenerate instance where the elimination fails
+returns no solutions with ``failed`` set; a template file whose checksum fails is refused.
+"""
+
+from __future__ import annotations
+
+from tropdeg.solvers.builtin import BUILTIN, builtin_names, builtin_solver
+from tropdeg.solvers.solver import BatchSolutions, PolynomialSystem, Solutions, Solver
+
+__all__ = [
+    "BUILTIN",
+    "BatchSolutions",
+    "PolynomialSystem",
+    "Solutions",
+    "Solver",
+    "builtin_names",
+    "builtin_solver",
+]

@@ -1,0 +1,250 @@
+"""The camera layer: point pairs → constraint vectors c (eqs. (6), (9), (21)); m → F/E, f, λ.
+
+Pairs are arrays (n, 2, 2) of [[u_left, v_left], [u_right, v_right]], as in
+``tropdeg config radial``: the left camera multiplies the rows of X, the right camera the
+columns, and the right camera's radial distortion is the division model (5).
+
+Normalisation.  A camera whose calibration is unknown (its focal length is an unknown, or X is
+a fundamental matrix) has its coordinates scaled by s = 1/rms‖U‖ before solving.  With
+D = diag(1, 1, s), (U/s, 1 + λ‖U‖²/s²) ∝ D (U, 1 + (λ/s²)‖U‖²), so X′ = D_l X D_r, λ′ = λ/s²
+and f′ = s f; these are undone after solving.  Cameras of an essential matrix are calibrated
+and are not scaled; a parameter or a focal length shared by both cameras forces one common s.
+
+Focal length.  For X = diag(1/f, 1/f, 1) E (model G′, the left camera of f+E+λ),
+Lemma 5.1 gives (E, f) up to (diag(−1, −1, 1) E, −f), and f² is formula (27).  For
+X = E diag(1/f, 1/f, 1) (G″) the same formula applies to Xᵀ.  For X = K⁻¹ E K⁻¹ (G, shared
+focal length) f² is the common root of the Démazure equations of E = K X K, each of which
+is quadratic in f² (:func:`_shared_focal`; Bougnoux's formula would degenerate for the
+scenes of Section 5.2, whose optical axes meet).  f is reported positive (√f²).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tropdeg.errors import SolverError
+from tropdeg.solvers.problem import Problem, camera_terms, constraint_terms
+
+__all__ = [
+    "check_pairs",
+    "constraint_matrix",
+    "essential_from_x",
+    "focal_squared",
+    "focal_squared_27",
+    "null_space",
+    "scales",
+]
+
+
+def check_pairs(problem: Problem, pairs: object, batch: bool = False) -> np.ndarray:
+    """Validate point pairs: shape (n, 2, 2) (or (B, n, 2, 2)), n = dim X_[u], finite."""
+    try:
+        arr = np.asarray(pairs, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SolverError(
+            "point pairs must be real numbers in an array (n, 2, 2) of "
+            "[[u_left, v_left], [u_right, v_right]]"
+        ) from None
+    want = "(B, n, 2, 2)" if batch else "(n, 2, 2)"
+    nd = 4 if batch else 3
+    if arr.ndim != nd or arr.shape[-2:] != (2, 2):
+        raise SolverError(
+            f"point pairs must be an array {want} of [[u_left, v_left], [u_right, v_right]]; "
+            f"got shape {arr.shape}"
+        )
+    n = arr.shape[-3]
+    if n != problem.n_pairs:
+        few = "few" if n < problem.n_pairs else "many"
+        raise SolverError(
+            f"{problem.name} is a minimal problem of {problem.n_pairs} point pairs; got {n} "
+            f"(too {few})"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise SolverError("the point pairs contain NaN or infinite coordinates")
+    if not batch:
+        for side, name in ((0, "left"), (1, "right")):
+            pts = arr[:, side, :]
+            diff = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=-1)
+            diff[np.diag_indices(n)] = np.inf
+            if np.any(diff == 0):
+                i, j = np.argwhere(diff == 0)[0]
+                raise SolverError(
+                    f"pairs {i} and {j} repeat the same {name} point; give {n} distinct "
+                    "correspondences"
+                )
+    return arr
+
+
+def scales(problem: Problem, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-instance scales (s_left, s_right) for (B, n, 2, 2) pairs (1 where not scalable)."""
+    cam = problem.camera
+    rms = np.sqrt(np.mean(np.sum(pairs**2, axis=-1), axis=-2))  # (B, 2)
+    rms = np.where(rms > 0, rms, 1.0)
+    shared = cam.focal == "both" or bool(set(cam.left_params) & set(cam.right_params))
+    sl = 1.0 / rms[:, 0] if cam.scalable("left") else np.ones(pairs.shape[0])
+    sr = 1.0 / rms[:, 1] if cam.scalable("right") else np.ones(pairs.shape[0])
+    if shared:
+        if cam.scalable("left") and cam.scalable("right"):
+            common = 1.0 / np.sqrt(0.5 * (rms[:, 0] ** 2 + rms[:, 1] ** 2))
+            sl = sr = common
+        else:
+            sl = sr = np.ones(pairs.shape[0])
+    return sl, sr
+
+
+def constraint_matrix(
+    problem: Problem, pairs: np.ndarray, spec: ConstraintSpec | None = None
+) -> np.ndarray:
+    """C (B, n, N+1) for pairs (B, n, 2, 2): row c of eq. (9) per pair (vectorised)."""
+    sp = spec if spec is not None else ConstraintSpec(problem)
+    lt = camera_terms(pairs[..., 0, :], sp.kl)
+    rt = camera_terms(pairs[..., 1, :], sp.kr)
+    return (lt[..., sp.left] * rt[..., sp.right]) @ sp.gather
+
+
+class ConstraintSpec:
+    """The products (left term) × (right term) that make up each c_j, as index arrays."""
+
+    def __init__(self, problem: Problem) -> None:
+        terms = constraint_terms(problem)
+        self.kl = len(problem.camera.left_params)
+        self.kr = len(problem.camera.right_params)
+        flat = [(j, a, b) for j, here in enumerate(terms) for a, b in here]
+        self.left = np.array([a for _, a, _ in flat], dtype=np.intp)
+        self.right = np.array([b for _, _, b in flat], dtype=np.intp)
+        self.gather = np.zeros((len(flat), len(terms)))
+        for t, (j, _, _) in enumerate(flat):
+            self.gather[t, j] = 1.0
+
+
+def null_space(c: np.ndarray, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal null-space bases (B, N+1, k) of C (B, d, N+1) by SVD, and a rank flag.
+
+    ``deficient[b]`` is True where σ_d/σ_1 < ``tol``: the pairs do not cut a linear space of
+    the expected dimension (repeated or degenerate correspondences).
+    """
+    d = c.shape[-2]
+    _, sv, vh = np.linalg.svd(c)
+    deficient = sv[:, d - 1] <= tol * sv[:, 0]
+    return np.swapaxes(vh[:, d:, :].conj(), 1, 2), deficient
+
+
+def focal_squared_27(x: np.ndarray) -> np.ndarray:
+    """f² of formula (27) for X = diag(1/f, 1/f, 1)·E (Lemma 5.1), X of shape (..., 3, 3)."""
+    x11, x12, x13 = x[..., 0, 0], x[..., 0, 1], x[..., 0, 2]
+    x21, x22, x23 = x[..., 1, 0], x[..., 1, 1], x[..., 1, 2]
+    x31, x32, x33 = x[..., 2, 0], x[..., 2, 1], x[..., 2, 2]
+    num = x23 * x31**2 + x23 * x32**2 - 2 * x21 * x31 * x33 - 2 * x22 * x32 * x33 - x23 * x33**2
+    den = (
+        2 * x11 * x13 * x21
+        + 2 * x12 * x13 * x22
+        - x11**2 * x23
+        - x12**2 * x23
+        + x13**2 * x23
+        + x21**2 * x23
+        + x22**2 * x23
+        + x23**3
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return num / den
+
+
+def _demazure(e: np.ndarray) -> np.ndarray:
+    """The nine entries of 2 E Eᵀ E − tr(E Eᵀ) E (Example 2.2), (..., 3, 3)."""
+    et = np.swapaxes(e, -1, -2)
+    tr = np.trace(e @ et, axis1=-2, axis2=-1)
+    return 2 * e @ et @ e - tr[..., None, None] * e
+
+
+def _shared_focal(x: np.ndarray) -> np.ndarray:
+    """f² for X = K⁻¹ E K⁻¹, K = diag(f, f, 1) (model G): the common root of the Démazure
+    equations of E = K X K.
+
+    With a = (1, 1, 0), E_ij = x_ij f^{a_i + a_j}, and every term of the (i, l) entry of
+    2 E Eᵀ E − tr(E Eᵀ) E is f^{a_i + a_l} times a power t^0, t^1 or t^2 of t = f².  So each
+    entry is f^{a_i + a_l} q_il(t) with q_il quadratic; the nine q_il share the root t = f²,
+    read off the null vector (1, t, t²) of their 9 × 3 coefficient matrix (SVD).  Unlike
+    Bougnoux's formula this does not degenerate when the optical axes meet (x33 = 0).
+    """
+    a = np.array([1.0, 1.0, 0.0])
+    power = a[:, None] + a[None, :]
+    ts = np.array([1.0, 2.0, 3.0])
+    vals = []
+    for t in ts:
+        k = np.array([np.sqrt(t), np.sqrt(t), 1.0])
+        e = k[:, None] * x * k[None, :]
+        vals.append((_demazure(e) / np.sqrt(t) ** power).reshape(*x.shape[:-2], 9))
+    q = np.stack(vals, axis=-1)  # (..., 9, 3): q_il at t = 1, 2, 3
+    vander = np.vander(ts, 3, increasing=True)  # rows (1, t, t²)
+    coef = q @ np.linalg.inv(vander).T  # (..., 9, 3): coefficients of 1, t, t²
+    # the t minimising R(t) = ‖coef · (1, t, t²)‖² / t²: zero exactly at common roots t ≠ 0
+    # (t = 0 is a spurious common root when x33 = 0, i.e. when the optical axes meet);
+    # R′(t) = 0 is the quartic 2c4 t⁴ + c3 t³ − c1 t − 2c0 = 0
+    gram = np.swapaxes(coef.conj(), -1, -2) @ coef  # (..., 3, 3) Hermitian
+    g = gram.real if not np.iscomplexobj(x) else gram
+    c = [
+        g[..., 0, 0],
+        2 * g[..., 0, 1],
+        2 * g[..., 0, 2] + g[..., 1, 1],
+        2 * g[..., 1, 2],
+        g[..., 2, 2],
+    ]
+    zero = np.zeros_like(c[0])
+    quartic = np.stack([2 * c[4], c[3], zero, -c[1], -2 * c[0]], axis=-1)  # highest first
+    shape = quartic.shape[:-1]
+    comp = np.zeros((*shape, 4, 4), dtype=np.result_type(quartic.dtype, np.complex128))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        comp[..., 0, :] = -quartic[..., 1:] / quartic[..., :1]
+    comp[..., 1, 0] = comp[..., 2, 1] = comp[..., 3, 2] = 1.0
+    ok = np.all(np.isfinite(comp.reshape(*shape, 16)), axis=-1)
+    comp[~ok] = np.eye(4)
+    roots = np.linalg.eigvals(comp)
+    if not np.iscomplexobj(x):
+        roots = roots.real
+    with np.errstate(divide="ignore", invalid="ignore"):
+        value = np.abs(sum(c[k][..., None] * roots ** (k - 2) for k in range(5)))
+    value = np.where(np.isfinite(value), value, np.inf)
+    best = np.take_along_axis(roots, np.argmin(value, axis=-1)[..., None], axis=-1)[..., 0]
+    # two Gauss–Newton steps on the vector q(t) itself (the minimum of R is only √ε-sharp)
+    for _ in range(2):
+        ones = np.ones_like(best)
+        q = coef @ np.stack([ones, best, best**2], axis=-1)[..., None]
+        jac = coef @ np.stack([0 * ones, ones, 2 * best], axis=-1)[..., None]
+        num = (np.swapaxes(jac.conj(), -1, -2) @ q)[..., 0, 0]
+        den = (np.swapaxes(jac.conj(), -1, -2) @ jac)[..., 0, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = num / den
+        step = step.real if not np.iscomplexobj(x) else step
+        best = np.where(np.isfinite(step), best - step, best)
+    return np.where(ok, best, np.nan)
+
+
+def focal_squared(problem: Problem, x: np.ndarray) -> np.ndarray | None:
+    """f² for the problem's focal-length convention, or None if f is not an unknown."""
+    focal = problem.camera.focal
+    if focal == "left":
+        return focal_squared_27(x)
+    if focal == "right":
+        return focal_squared_27(np.swapaxes(x, -1, -2))
+    if focal == "both":
+        return _shared_focal(x)
+    return None
+
+
+def essential_from_x(problem: Problem, x: np.ndarray, f: np.ndarray | None) -> np.ndarray | None:
+    """E = K_l X K_r with K = diag(f, f, 1) on the cameras with the unknown f, unit norm."""
+    cam = problem.camera
+    if not cam.calibrated:
+        return None
+    e = x.astype(np.result_type(x.dtype, np.complex128 if f is None else f.dtype))
+    if f is not None:
+        k = np.ones((*f.shape, 3), dtype=e.dtype)
+        k[..., 0] = f
+        k[..., 1] = f
+        if cam.focal in ("left", "both"):
+            e = k[..., :, None] * e
+        if cam.focal in ("right", "both"):
+            e = e * k[..., None, :]
+    norm = np.sqrt(np.sum(np.abs(e) ** 2, axis=(-1, -2)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return e / norm[..., None, None]

@@ -1,0 +1,443 @@
+"""The online stage: fill the template from data, eliminate, read the action matrix (Sect. 5.1).
+
+For a batch of null-space bases K (eq. (26)) the coefficients of the generators in γ are
+computed (:mod:`tropdeg.solvers.expand`) and scattered into the s × (s + |B|) template
+A'_D = [A_E A_R | A_B].  Solving [A_E A_R] Z = A_B (LU with partial pivoting, stacked) gives,
+in the last |R| rows of Z, the normal forms r ≡ −Z_r · B of the reducible monomials
+r = γ_a·b.  The action matrix M_a has the columns NF(γ_a·b_j) in the basis B, so that for a
+solution p the vector v = (b(p))_b satisfies M_aᵀ v = γ_a(p) v (Stickelberger's theorem,
+[35, Thm 2.6]); the eigenvectors of M_aᵀ, scaled so that the entry of the monomial 1 is 1,
+give γ = (v_{γ_1}, …, v_{γ_n}) and m = K (γ, 1).
+
+A :class:`Template` is frozen data with provenance and a SHA-256 checksum over its content;
+:func:`load_template` refuses a file whose checksum does not match.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tropdeg.errors import SolverError
+from tropdeg.solvers.expand import Expander, PolyEval
+from tropdeg.solvers.problem import Camera, Coordinate, Problem
+
+__all__ = ["FORMAT", "Template", "load_template", "stability"]
+
+FORMAT = "tropdeg-solver-template"
+FORMAT_VERSION = 1
+
+Mono = tuple[int, ...]
+
+
+def _problem_to_json(p: Problem) -> dict[str, Any]:
+    return {
+        "name": p.name,
+        "model": p.model,
+        "config": p.config,
+        "parameters": list(p.parameters),
+        "variables": list(p.variables),
+        "coordinates": [[c.row, c.col, list(c.alpha)] for c in p.coordinates],
+        "generators": [[[str(c), list(e)] for c, e in g] for g in p.generators],
+        "n_pairs": p.n_pairs,
+        "degree": p.degree,
+        "camera": {
+            "left_params": list(p.camera.left_params),
+            "right_params": list(p.camera.right_params),
+            "focal": p.camera.focal,
+            "calibrated": p.camera.calibrated,
+        },
+        "description": p.description,
+    }
+
+
+def _problem_from_json(d: dict[str, Any]) -> Problem:
+    cam = d["camera"]
+    return Problem(
+        name=str(d["name"]),
+        model=str(d["model"]),
+        config=d["config"],
+        parameters=tuple(d["parameters"]),
+        variables=tuple(d["variables"]),
+        coordinates=tuple(Coordinate(int(a), int(b), tuple(c)) for a, b, c in d["coordinates"]),
+        generators=tuple(
+            tuple((Fraction(c), tuple(int(x) for x in e)) for c, e in g) for g in d["generators"]
+        ),
+        n_pairs=int(d["n_pairs"]),
+        degree=int(d["degree"]),
+        camera=Camera(
+            tuple(cam["left_params"]),
+            tuple(cam["right_params"]),
+            str(cam["focal"]),
+            bool(cam["calibrated"]),
+        ),
+        description=str(d.get("description", "")),
+    )
+
+
+@dataclass(frozen=True)
+class Template:
+    """An elimination template: rows μ·f_i, columns E | R | B, action variable γ_a.
+
+    ``shape`` is s × (s + |B|).  ``checksum`` is the SHA-256 of :meth:`payload` (empty until
+    :meth:`sealed`).
+    """
+
+    problem: Problem
+    action: int
+    rows: tuple[tuple[int, Mono], ...]
+    excessive: tuple[Mono, ...]
+    reducible: tuple[Mono, ...]
+    basis: tuple[Mono, ...]
+    provenance: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+    checksum: str = ""
+
+    @classmethod
+    def from_generator(
+        cls, problem: Problem, res: dict[str, Any], provenance: dict[str, Any]
+    ) -> Template:
+        return cls(
+            problem=problem,
+            action=int(res["action"]),
+            rows=tuple((int(i), tuple(mu)) for i, mu in res["rows"]),
+            excessive=tuple(tuple(m) for m in res["excessive"]),
+            reducible=tuple(tuple(m) for m in res["reducible"]),
+            basis=tuple(tuple(m) for m in res["basis"]),
+            provenance=dict(provenance),
+        )
+
+    # ---- sizes ----------------------------------------------------------------------------
+
+    @property
+    def n(self) -> int:
+        """The number of unknowns γ."""
+        return self.problem.n_unknowns
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """The template's size s × (s + |B|)."""
+        return (len(self.rows), len(self.excessive) + len(self.reducible) + len(self.basis))
+
+    # ---- serialisation --------------------------------------------------------------------
+
+    def payload(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "problem": _problem_to_json(self.problem),
+            "action": self.action,
+            "rows": [[i, list(mu)] for i, mu in self.rows],
+            "excessive": [list(m) for m in self.excessive],
+            "reducible": [list(m) for m in self.reducible],
+            "basis": [list(m) for m in self.basis],
+            "provenance": self.provenance,
+        }
+
+    @staticmethod
+    def _digest(payload: dict[str, Any]) -> str:
+        text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def sealed(self) -> Template:
+        """The same template with its checksum set."""
+        return replace(self, checksum=self._digest(self.payload()))
+
+    def to_json(self) -> dict[str, Any]:
+        out = self.payload()
+        out["sha256"] = self.checksum or self._digest(out)
+        return out
+
+    def write(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_json(), indent=None) + "\n", encoding="utf-8")
+
+    @classmethod
+    def from_json(cls, data: Any, where: str = "template") -> Template:
+        if not isinstance(data, dict) or data.get("format") != FORMAT:
+            raise SolverError(f"{where} is not a tropdeg solver template")
+        if data.get("format_version") != FORMAT_VERSION:
+            raise SolverError(
+                f"{where} has template format {data.get('format_version')!r}; this tropdeg "
+                f"reads {FORMAT_VERSION}; rebuild it with 'tropdeg solver build'"
+            )
+        stored = data.get("sha256")
+        payload = {k: v for k, v in data.items() if k != "sha256"}
+        digest = cls._digest(payload)
+        if stored != digest:
+            raise SolverError(
+                f"{where} fails its checksum (the file was changed after it was built); "
+                "rebuild it with 'tropdeg solver build' or scripts/build_solvers.py"
+            )
+        try:
+            tpl = cls(
+                problem=_problem_from_json(payload["problem"]),
+                action=int(payload["action"]),
+                rows=tuple((int(i), tuple(int(x) for x in mu)) for i, mu in payload["rows"]),
+                excessive=tuple(tuple(int(x) for x in m) for m in payload["excessive"]),
+                reducible=tuple(tuple(int(x) for x in m) for m in payload["reducible"]),
+                basis=tuple(tuple(int(x) for x in m) for m in payload["basis"]),
+                provenance=dict(payload.get("provenance", {})),
+                checksum=digest,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise SolverError(f"{where} is malformed ({type(exc).__name__}: {exc})") from None
+        return tpl
+
+    # ---- derived data (cached) ------------------------------------------------------------
+
+    @cached_property
+    def used(self) -> tuple[int, ...]:
+        """The generators that some row multiplies (the others take no part online)."""
+        return tuple(sorted({i for i, _ in self.rows}))
+
+    @cached_property
+    def expander(self) -> Expander:
+        """The substitution (26) for the used generators, in the order of :attr:`used`."""
+        return Expander([self.problem.generators[i] for i in self.used], self.n + 1)
+
+    @cached_property
+    def evaluator(self) -> PolyEval:
+        """Values and Jacobians of all generators of I(X_[u]), for :func:`refine`.
+
+        All of them, not only the template's: at special points (x33 = 0, as when both
+        optical axes meet) the template's generators alone can have a singular Jacobian.
+        """
+        return PolyEval(self.problem.generators, len(self.problem.variables))
+
+    @cached_property
+    def residual_evaluator(self) -> PolyEval:
+        """Values of all generators of I(X_[u]), for the residuals."""
+        return residual_evaluator(self.problem)
+
+    @cached_property
+    def _fill(self) -> tuple[np.ndarray, np.ndarray]:
+        """Flat positions in the template and flat sources in the coefficient vector."""
+        columns = list(self.excessive) + list(self.reducible) + list(self.basis)
+        index = {m: j for j, m in enumerate(columns)}
+        offsets = np.cumsum([0] + [len(s) for s in self.expander.slots])
+        where = {g: a for a, g in enumerate(self.used)}
+        width = len(columns)
+        pos, src = [], []
+        for r, (g, mu) in enumerate(self.rows):
+            i = where[g]
+            for a, alpha in enumerate(self.expander.slots[i]):
+                m = tuple(x + y for x, y in zip(mu, alpha, strict=True))
+                j = index.get(m)
+                if j is not None:
+                    pos.append(r * width + j)
+                    src.append(int(offsets[i]) + a)
+        return np.array(pos, dtype=np.intp), np.array(src, dtype=np.intp)
+
+    @cached_property
+    def _action(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(basis targets, basis sources, reducible targets, reducible rows) of M_a."""
+        bindex = {b: i for i, b in enumerate(self.basis)}
+        rindex = {r: i for i, r in enumerate(self.reducible)}
+        unit = tuple(1 if i == self.action else 0 for i in range(self.n))
+        in_b_j, in_b_i, in_r_j, in_r_q = [], [], [], []
+        for j, b in enumerate(self.basis):
+            t = tuple(x + y for x, y in zip(b, unit, strict=True))
+            if t in bindex:
+                in_b_j.append(j)
+                in_b_i.append(bindex[t])
+            else:
+                in_r_j.append(j)
+                in_r_q.append(rindex[t])
+        return (
+            np.array(in_b_j, dtype=np.intp),
+            np.array(in_b_i, dtype=np.intp),
+            np.array(in_r_j, dtype=np.intp),
+            np.array(in_r_q, dtype=np.intp),
+        )
+
+    @cached_property
+    def _extract(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """For each γ_l the pairs (b, γ_l·b) of basis monomials, as two index arrays."""
+        bindex = {b: i for i, b in enumerate(self.basis)}
+        out = []
+        for j in range(self.n):
+            unit = tuple(1 if i == j else 0 for i in range(self.n))
+            src, dst = [], []
+            for b, i in bindex.items():
+                t = tuple(x + y for x, y in zip(b, unit, strict=True))
+                if t in bindex:
+                    src.append(i)
+                    dst.append(bindex[t])
+            out.append((np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp)))
+        return out
+
+    # ---- solving --------------------------------------------------------------------------
+
+    def solve_kernels(
+        self, kernel: np.ndarray, method: str = "lu"
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Points m (B, |B|, N+1) of X_[u] ∩ L for null-space bases (B, N+1, k), and a flag.
+
+        ``failed[b]`` is True where the leading block is singular or the eigenvectors are not
+        finite; those rows of m are NaN (never a guess).
+        """
+        batch = kernel.shape[0]
+        s = len(self.rows)
+        nb = len(self.basis)
+        coefs = np.concatenate(self.expander.expand(kernel), axis=1)
+        pos, src = self._fill
+        dtype = np.result_type(kernel.dtype, np.float64)
+        t = np.zeros((batch, s * (s + nb)), dtype=dtype)
+        t[:, pos] = coefs[:, src]
+        t = t.reshape(batch, s, s + nb)
+        failed = np.zeros(batch, dtype=bool)
+        nr = len(self.reducible)
+        if method == "qr":
+            # eliminate E by an orthogonal projection, then solve the R block (|R| × |R|)
+            q, _ = np.linalg.qr(t[:, :, : s - nr], mode="complete")
+            w = np.swapaxes(q[:, :, s - nr :], 1, 2).conj() @ t[:, :, s - nr :]
+            lead, rhs = w[:, :, :nr], w[:, :, nr:]
+        else:
+            lead, rhs = t[:, :, :s], t[:, :, s:]
+        try:
+            z = np.linalg.solve(lead, rhs)
+        except np.linalg.LinAlgError:
+            z = np.full((batch, lead.shape[1], nb), np.nan, dtype=dtype)
+            for b in range(batch):
+                try:
+                    z[b] = np.linalg.solve(lead[b], rhs[b])
+                except np.linalg.LinAlgError:
+                    failed[b] = True
+        zr = z[:, z.shape[1] - nr :, :]
+        bj, bi, rj, rq = self._action
+        m_act = np.zeros((batch, nb, nb), dtype=dtype)
+        m_act[:, bi, bj] = 1.0
+        m_act[:, :, rj] = -np.swapaxes(zr[:, rq, :], 1, 2)
+        bad = ~np.all(np.isfinite(m_act.reshape(batch, -1)), axis=1)
+        failed |= bad
+        m_act[failed] = np.eye(nb)
+        _, vecs = np.linalg.eig(np.swapaxes(m_act, 1, 2))
+        # γ_l = Σ_b conj(v_b) v_{γ_l b} / Σ_b |v_b|² over the pairs b, γ_l·b in B: the ratio
+        # v_{γ_l}/v_1 weighted towards the largest entries of the eigenvector
+        gammas = np.empty((batch, self.n, nb), dtype=np.result_type(vecs.dtype, np.complex128))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for j, (src, dst) in enumerate(self._extract):
+                vs, vd = vecs[:, src, :], vecs[:, dst, :]
+                gammas[:, j, :] = np.sum(vs.conj() * vd, axis=1) / np.sum(np.abs(vs) ** 2, axis=1)
+        homog = np.concatenate([gammas, np.ones((batch, 1, nb), dtype=gammas.dtype)], axis=1)
+        m = np.einsum("bjl,bls->bsj", kernel.astype(homog.dtype), homog)
+        bad = ~np.all(np.isfinite(m.reshape(batch, -1)), axis=1)
+        failed |= bad
+        m[failed] = np.nan
+        return m, failed
+
+
+def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 1) -> np.ndarray:
+    """Gauss–Newton steps on g_i(K (γ, 1)) = 0 in the unknowns γ, from the points m.
+
+    m (B, S, N+1) → γ by least squares in the basis K (B, N+1, k), normalised to γ_k = 1;
+    each step solves (JᴴJ) δ = −Jᴴ g with J = ∇g(m) K_{:, :k−1} (stacked normal equations).
+    Points that do not improve are kept as they were.
+    """
+    n = kernel.shape[2] - 1
+    kh = np.swapaxes(kernel.conj(), 1, 2)
+    coords = np.einsum("blj,bsj->bsl", kh, m)  # orthonormal K: least-squares coordinates
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gam = coords[..., :n] / coords[..., n:]
+    kk = kernel[:, None, :, :n]
+    k0 = kernel[:, None, :, n]
+    best = m
+    val0 = np.abs(evaluator.values(_unit(m))).max(axis=-1)
+    for _ in range(steps):
+        cur = np.einsum("bjl,bsl->bsj", kernel[:, :, :n], gam) + kernel[:, None, :, n]
+        val, jac = evaluator.jacobian(cur)
+        jg = jac @ kk  # (B, S, G, n)
+        jh = np.swapaxes(jg.conj(), -1, -2)
+        a = jh @ jg
+        rhs = -(jh @ val[..., None])[..., 0]
+        a = a + 1e-14 * np.trace(a, axis1=-2, axis2=-1).real[..., None, None] * np.eye(n)
+        with np.errstate(all="ignore"):
+            try:
+                delta = np.linalg.solve(a, rhs[..., None])[..., 0]
+            except np.linalg.LinAlgError:
+                break
+        gam = gam + delta
+    del k0
+    cur = np.einsum("bjl,bsl->bsj", kernel[:, :, :n], gam) + kernel[:, None, :, n]
+    with np.errstate(all="ignore"):
+        val1 = np.abs(evaluator.values(_unit(cur))).max(axis=-1)
+        better = np.isfinite(val1) & (val1 < val0)
+    return np.where(better[..., None], cur, best)
+
+
+def _unit(m: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return m / np.abs(m).max(axis=-1, keepdims=True)
+
+
+def load_template(path: str | Path) -> Template:
+    """Read a template file, refusing one whose checksum does not match."""
+    from tropdeg.jsonio import read_json
+
+    data = read_json(Path(path), "solver template", SolverError)
+    return Template.from_json(data, where=str(path))
+
+
+def relative_residuals(
+    problem: Problem, m: np.ndarray, evaluator: PolyEval | None = None
+) -> np.ndarray:
+    """max_i |g_i(m)| / ‖g_i‖₁ at m scaled to max_j |m_j| = 1, per point.
+
+    The generators g_i of I(X_[u]) are those of Theorem 3.10; ``m`` has shape (..., N+1).
+    The residual is scale-invariant in m and bounded by 1.
+    """
+    ev = evaluator if evaluator is not None else residual_evaluator(problem)
+    size = np.abs(m).max(axis=-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        values = np.abs(ev.values(m / size))
+    return (values / ev.norms).max(axis=-1)
+
+
+def residual_evaluator(problem: Problem) -> PolyEval:
+    """A :class:`PolyEval` of all generators of I(X_[u]), with their ℓ¹ norms."""
+    ev = PolyEval(problem.generators, len(problem.variables))
+    ev.norms = np.array([sum(abs(float(c)) for c, _ in g) for g in problem.generators])
+    return ev
+
+
+def random_complex_kernels(problem: Problem, rng: np.random.Generator, batch: int) -> np.ndarray:
+    """Null-space bases of random complex constraint matrices (generic L), (B, N+1, k)."""
+    d, width = problem.n_pairs, len(problem.variables)
+    c = rng.standard_normal((batch, d, width)) + 1j * rng.standard_normal((batch, d, width))
+    _, _, vh = np.linalg.svd(c)
+    return np.swapaxes(vh[:, d:, :].conj(), 1, 2)
+
+
+def random_real_kernels(problem: Problem, rng: np.random.Generator, batch: int) -> np.ndarray:
+    """Null-space bases for random real point pairs, uniform in [−1, 1]⁴ (the camera's L)."""
+    from tropdeg.solvers import camera as cam
+
+    pairs = rng.uniform(-1.0, 1.0, size=(batch, problem.n_pairs, 2, 2))
+    kernel, _ = cam.null_space(cam.constraint_matrix(problem, pairs))
+    return kernel
+
+
+def stability(tpl: Template, rng: np.random.Generator, trials: int = 20) -> float:
+    """The 90th percentile over random real point pairs of log10 of the worst residual.
+
+    Half the instances are random real point pairs (the structured L of the camera), half
+    random complex constraint matrices (a generic L).
+    """
+    half = max(1, trials // 2)
+    kernels = [random_real_kernels(tpl.problem, rng, half).astype(complex)]
+    kernels.append(random_complex_kernels(tpl.problem, rng, half))
+    worst = []
+    for k in kernels:
+        m, failed = tpl.solve_kernels(k)
+        if failed.all():
+            return 0.0
+        res = relative_residuals(tpl.problem, m[~failed], tpl.residual_evaluator)
+        worst.extend(np.log10(np.maximum(res.max(axis=1), 1e-300)).tolist())
+        worst.extend([0.0] * int(failed.sum()))
+    return float(np.percentile(worst, 90))

@@ -1,0 +1,410 @@
+"""One calling shape for every minimal solver: pairs in, all complex solutions out.
+
+See the package docstring (:mod:`tropdeg.solvers`) for the API.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tropdeg.errors import SolverError
+from tropdeg.solvers import camera as cam
+from tropdeg.solvers import online
+from tropdeg.solvers.expand import Expander
+from tropdeg.solvers.online import Template, load_template, relative_residuals
+from tropdeg.solvers.problem import Problem, exact_camera_terms
+
+__all__ = ["BatchSolutions", "PolynomialSystem", "Solutions", "Solver"]
+
+REAL_TOL = 1e-6
+"""A solution is real if max |Im| ≤ REAL_TOL · max |m| after fixing the phase of m."""
+
+
+@dataclass(frozen=True)
+class Solutions:
+    """All complex solutions of one instance (S = deg X_[u] rows), in image coordinates.
+
+    ``X`` (S, 3, 3): the matrix in (u_l, v_l, 1) X (u_r, v_r, 1 + λ r_r²)ᵀ = 0, unit norm;
+    ``E`` (S, 3, 3) or None: the essential matrix (K_l X K_r, unit norm); ``f`` (S,) or None:
+    the focal length (√f², Lemma 5.1's −f implied); ``lam`` (S, r): the distortion parameters
+    in the order of ``parameters``; ``real`` (S,): the real solutions; ``residual`` (S,): the
+    worst relative residual over the generators of I(X_[u]) at m; ``m`` (S, N+1): the point
+    of X_[u] ∩ L in the normalised coordinates.  ``failed``: elimination failed (then every
+    array is empty).
+    """
+
+    X: np.ndarray
+    E: np.ndarray | None
+    f: np.ndarray | None
+    lam: np.ndarray
+    real: np.ndarray
+    residual: np.ndarray
+    m: np.ndarray
+    parameters: tuple[str, ...]
+    failed: bool = False
+
+    def __len__(self) -> int:
+        return int(self.X.shape[0])
+
+    def real_solutions(self) -> list[dict[str, Any]]:
+        """The real solutions as dicts with keys X, E, f, lambda, residual (floats/None).
+
+        ``f`` is None where f² ≤ 0 (no real focal length); ``lambda`` is a float for one
+        parameter, a list for several, None for none.
+        """
+        out = []
+        for s in np.flatnonzero(self.real):
+            f = None
+            if self.f is not None:
+                f2 = float((self.f[s] ** 2).real)
+                f = float(np.sqrt(f2)) if f2 > 0 else None
+            lam: Any = [float(v.real) for v in self.lam[s]]
+            if len(lam) == 0:
+                lam = None
+            elif len(lam) == 1:
+                lam = lam[0]
+            out.append(
+                {
+                    "X": self.X[s].real.tolist(),
+                    "E": None if self.E is None else self.E[s].real.tolist(),
+                    "f": f,
+                    "lambda": lam,
+                    "residual": float(self.residual[s]),
+                }
+            )
+        return out
+
+
+@dataclass(frozen=True)
+class BatchSolutions:
+    """Stacked solutions of B instances: every array of :class:`Solutions` with a leading B.
+
+    ``failed`` (B,): the instance was degenerate (rank-deficient constraints, singular
+    template block, non-finite eigenvectors); its rows are NaN and ``real`` is False.
+    """
+
+    X: np.ndarray
+    E: np.ndarray | None
+    f: np.ndarray | None
+    lam: np.ndarray
+    real: np.ndarray
+    residual: np.ndarray
+    m: np.ndarray
+    failed: np.ndarray
+    parameters: tuple[str, ...]
+    deficient: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.X.shape[0])
+
+    def __getitem__(self, b: int) -> Solutions:
+        return Solutions(
+            X=self.X[b],
+            E=None if self.E is None else self.E[b],
+            f=None if self.f is None else self.f[b],
+            lam=self.lam[b],
+            real=self.real[b],
+            residual=self.residual[b],
+            m=self.m[b],
+            parameters=self.parameters,
+            failed=bool(self.failed[b]),
+        )
+
+
+@dataclass(frozen=True)
+class PolynomialSystem:
+    """The equations of X_[u] ∩ L for one instance, with exact rational coefficients.
+
+    ``variables`` are γ_1..γ_n; ``polynomials`` are strings (``*``, ``^``, rationals ``a/b``)
+    of the generators of I(X_[u]) after m = K (γ, 1), K the exact null-space basis (free
+    columns of the reduced row echelon form of C, so the chart is m_{chart} = 1).
+    ``kernel`` is K as Fractions, ``chart`` the coordinate set to 1.
+    """
+
+    variables: tuple[str, ...]
+    polynomials: tuple[str, ...]
+    kernel: tuple[tuple[Fraction, ...], ...]
+    chart: str
+
+    def sympy(self) -> list[Any]:
+        """The polynomials as sympy Polys over QQ."""
+        import sympy
+
+        gens = sympy.symbols(list(self.variables))
+        local = dict(zip(self.variables, gens, strict=True))
+        return [
+            sympy.Poly(sympy.sympify(p.replace("^", "**"), locals=local), *gens, domain="QQ")
+            for p in self.polynomials
+        ]
+
+
+class Solver:
+    """A minimal solver read from a template (built-in or a file).
+
+    >>> from tropdeg.solvers import builtin_solver
+    >>> s = builtin_solver("fEl")
+    >>> s.problem.n_pairs, s.n_solutions, s.template.shape
+    (7, 23, (103, 126))
+    """
+
+    def __init__(self, template: Template, method: str = "lu") -> None:
+        if method not in ("lu", "qr"):
+            raise SolverError(f"unknown elimination {method!r}; choose lu or qr")
+        self.template = template
+        self.method = method
+        self.problem: Problem = template.problem
+        self._spec = cam.ConstraintSpec(self.problem)
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Solver:
+        return cls(load_template(path))
+
+    @property
+    def name(self) -> str:
+        return self.problem.name
+
+    @property
+    def n_solutions(self) -> int:
+        """|B| = deg X_[u]: the number of complex solutions."""
+        return len(self.template.basis)
+
+    def __repr__(self) -> str:
+        t = self.template
+        return (
+            f"Solver({self.name!r}: {self.problem.model} with {self.problem.n_pairs} pairs, "
+            f"{self.n_solutions} solutions, template {t.shape[0]}×{t.shape[1]})"
+        )
+
+    # ---- solving --------------------------------------------------------------------------
+
+    def solve(self, pairs: object, refine: int = 3) -> Solutions:
+        """Solve one instance, pairs (n, 2, 2); raises :class:`SolverError` on bad input.
+
+        Repeated points, a wrong number of pairs, NaN/inf and a rank-deficient constraint
+        matrix raise; an instance where the elimination fails returns no solutions with
+        ``failed=True``.
+        """
+        arr = cam.check_pairs(self.problem, pairs)
+        out = self._solve(arr[None], True, refine)
+        if out.deficient is not None and out.deficient[0]:
+            raise SolverError(
+                f"the {self.problem.n_pairs} pairs give a rank-deficient constraint matrix "
+                "(degenerate or repeated correspondences)"
+            )
+        one = out[0]
+        if one.failed:
+            r = len(self.problem.parameters)
+            width = len(self.problem.variables)
+            return Solutions(
+                X=np.zeros((0, 3, 3)),
+                E=None if one.E is None else np.zeros((0, 3, 3)),
+                f=None if one.f is None else np.zeros(0),
+                lam=np.zeros((0, r)),
+                real=np.zeros(0, dtype=bool),
+                residual=np.zeros(0),
+                m=np.zeros((0, width)),
+                parameters=self.problem.parameters,
+                failed=True,
+            )
+        return one
+
+    def solve_batch(self, pairs: object, residuals: bool = True, refine: int = 3) -> BatchSolutions:
+        """Solve B instances, pairs (B, n, 2, 2), with stacked linear algebra.
+
+        Degenerate instances are flagged in ``failed`` (never raise, never guess).
+        ``residuals=False`` skips the residual evaluation (NaN) for speed; ``refine`` is the
+        number of Gauss–Newton steps on the equations in γ (0: the raw eigenvector solutions).
+        """
+        arr = cam.check_pairs(self.problem, pairs, batch=True)
+        return self._solve(arr, residuals, refine)
+
+    def _solve(self, arr: np.ndarray, residuals: bool, refine: int) -> BatchSolutions:
+        prob = self.problem
+        batch = arr.shape[0]
+        sl, sr = cam.scales(prob, arr)
+        scaled = arr.copy()
+        scaled[:, :, 0, :] *= sl[:, None, None]
+        scaled[:, :, 1, :] *= sr[:, None, None]
+        c = cam.constraint_matrix(prob, scaled, self._spec)
+        kernel, deficient = cam.null_space(c)
+        m, failed = self.template.solve_kernels(kernel, method=self.method)
+        if refine:
+            m = self._refine_real(m, failed, kernel, refine)
+        failed = failed | deficient
+        m[failed] = np.nan
+        out = self._finish(m, failed, sl, sr, residuals, batch)
+        object.__setattr__(out, "deficient", deficient)
+        return out
+
+    def _refine_real(
+        self, m: np.ndarray, failed: np.ndarray, kernel: np.ndarray, steps: int
+    ) -> np.ndarray:
+        """Gauss–Newton on the solutions that are real up to 1e-4 (the ones RANSAC uses).
+
+        For real data they are refined in real arithmetic; complex solutions are left as the
+        eigenvectors gave them.
+        """
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ref = np.take_along_axis(
+                m, np.nanargmax(np.nan_to_num(np.abs(m), nan=-1.0), axis=-1)[..., None], axis=-1
+            )
+            mn = m / ref
+            near = np.abs(mn.imag).max(axis=-1) <= 1e-4 * np.abs(mn).max(axis=-1)
+        near &= ~failed[:, None]
+        b_idx, s_idx = np.nonzero(near)
+        if b_idx.size == 0:
+            return m
+        real_data = not np.iscomplexobj(kernel) or np.all(kernel.imag == 0)
+        start = mn[b_idx, s_idx][:, None, :]
+        kern = kernel[b_idx]
+        if real_data:
+            start = start.real
+            kern = kern.real
+        out = online.refine(self.template.evaluator, kern, start, steps)[:, 0, :]
+        m = m.copy()
+        m[b_idx, s_idx] = out
+        return m
+
+    def solve_kernels(self, kernel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points m (B, S, N+1) of X_[u] ∩ L for null-space bases K (B, N+1, k) (eq. (26))."""
+        return self.template.solve_kernels(kernel)
+
+    def _finish(
+        self,
+        m: np.ndarray,
+        failed: np.ndarray,
+        sl: np.ndarray,
+        sr: np.ndarray,
+        residuals: bool,
+        batch: int,
+    ) -> BatchSolutions:
+        prob = self.problem
+        # fix the phase and scale: divide by the entry of largest modulus
+        with np.errstate(invalid="ignore"):
+            ref = np.take_along_axis(
+                m, np.nanargmax(np.nan_to_num(np.abs(m), nan=-1.0), axis=-1)[..., None], axis=-1
+            )
+            mn = m / ref
+            size = np.abs(mn).max(axis=-1)
+            real = (np.abs(mn.imag).max(axis=-1) <= REAL_TOL * size) & ~failed[:, None]
+        xi = prob.matrix_index()
+        xs = mn[..., xi].reshape(*mn.shape[:-1], 3, 3)
+        r = len(prob.parameters)
+        lam = np.zeros((*mn.shape[:-1], r), dtype=mn.dtype)
+        for k in range(r):
+            pairs = prob.parameter_pairs(k)
+            j0 = [a for a, _ in pairs]
+            j1 = [b for _, b in pairs]
+            num = np.sum(np.conj(mn[..., j0]) * mn[..., j1], axis=-1)
+            den = np.sum(np.abs(mn[..., j0]) ** 2, axis=-1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lam[..., k] = num / den
+        f2 = cam.focal_squared(prob, xs)
+        f = None if f2 is None else np.sqrt(f2.astype(np.complex128))
+        # undo the normalisation: X = D_l^{-1} X' D_r^{-1}, λ = λ' s², f = f'/s
+        x = xs.copy()
+        x[..., 2, :] /= sl[:, None, None]
+        x[..., :, 2] /= sr[:, None, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = x / np.sqrt(np.sum(np.abs(x) ** 2, axis=(-1, -2)))[..., None, None]
+        cmr = prob.camera
+        for k in range(r):
+            if k in cmr.left_params:
+                lam[..., k] *= (sl**2)[:, None]
+            elif k in cmr.right_params:
+                lam[..., k] *= (sr**2)[:, None]
+        if f is not None:
+            s = sl if cmr.focal in ("left", "both") else sr
+            f = f / s[:, None]
+            f = np.where(f.real < 0, -f, f)
+        e = cam.essential_from_x(prob, x, f)
+        if residuals:
+            res = relative_residuals(prob, mn, self.template.residual_evaluator)
+            res[failed] = np.nan
+        else:
+            res = np.full(mn.shape[:-1], np.nan)
+        return BatchSolutions(
+            X=x,
+            E=e,
+            f=f,
+            lam=lam,
+            real=real,
+            residual=res,
+            m=mn,
+            failed=failed,
+            parameters=prob.parameters,
+        )
+
+    # ---- the exact system -----------------------------------------------------------------
+
+    def system(self, pairs: object) -> PolynomialSystem:
+        """The polynomial system of one instance with exact rational coefficients.
+
+        ``pairs`` (n, 2, 2) of Fractions, ints or decimal strings (floats are converted
+        exactly).  The system is the generators of I(X_[u]) after m = K (γ, 1) with K the
+        exact null space of C (eq. (26)); its solutions are the deg X_[u] points of
+        X_[u] ∩ L outside the hyperplane m_{chart} = 0.  For msolve or sympy.
+        """
+        import flint
+
+        prob = self.problem
+        rows = list(pairs)  # type: ignore[call-overload]
+        if len(rows) != prob.n_pairs:
+            raise SolverError(f"{prob.name} needs {prob.n_pairs} pairs; got {len(rows)}")
+        exact = [[[Fraction(v) for v in pt] for pt in pair] for pair in rows]
+        kl, kr = len(prob.camera.left_params), len(prob.camera.right_params)
+        from tropdeg.solvers.problem import constraint_terms
+
+        spec = constraint_terms(prob)
+        cmat = []
+        for pair in exact:
+            lt = exact_camera_terms(pair[0], kl)
+            rt = exact_camera_terms(pair[1], kr)
+            cmat.append([sum((lt[a] * rt[b] for a, b in here), Fraction(0)) for here in spec])
+        d, width = len(cmat), len(spec)
+        fm = flint.fmpq_mat(
+            d, width, [flint.fmpq(v.numerator, v.denominator) for r in cmat for v in r]
+        )
+        rref, rank = fm.rref()
+        if rank < d:
+            raise SolverError("the pairs give a rank-deficient constraint matrix")
+        pivots = []
+        for i in range(rank):
+            for j in range(width):
+                if rref[i, j] != 0:
+                    pivots.append(j)
+                    break
+        free = [j for j in range(width) if j not in pivots]
+        kern = np.zeros((width, len(free)), dtype=object)
+        kern[:] = Fraction(0)
+        for a, fcol in enumerate(free):
+            kern[fcol, a] = Fraction(1)
+            for i, pj in enumerate(pivots):
+                q = rref[i, fcol]
+                kern[pj, a] = -Fraction(int(q.p), int(q.q))
+        n = prob.n_unknowns
+        names = tuple(f"g{i + 1}" for i in range(n))
+        expander = Expander(prob.generators, n + 1)
+        coefs = expander.expand(kern[None])
+        polys = []
+        for i, arr in enumerate(coefs):
+            terms = []
+            for slot, v in zip(expander.slots[i], arr[0], strict=True):
+                if v == 0:
+                    continue
+                mono = "*".join(
+                    f"{names[j]}^{e}" if e > 1 else names[j] for j, e in enumerate(slot) if e
+                )
+                terms.append(f"({v})" + (f"*{mono}" if mono else ""))
+            polys.append(" + ".join(terms) if terms else "0")
+        return PolynomialSystem(
+            variables=names,
+            polynomials=tuple(polys),
+            kernel=tuple(tuple(Fraction(v) for v in row) for row in kern),
+            chart=prob.variables[free[-1]],
+        )
