@@ -68,10 +68,12 @@ class Solutions:
                 lam = None
             elif len(lam) == 1:
                 lam = lam[0]
+            # with f² ≤ 0 there is no real (E, f): X is real but E = K X K is not
+            no_e = self.E is None or (self.f is not None and f is None)
             out.append(
                 {
                     "X": self.X[s].real.tolist(),
-                    "E": None if self.E is None else self.E[s].real.tolist(),
+                    "E": None if no_e or self.E is None else self.E[s].real.tolist(),
                     "f": f,
                     "lambda": lam,
                     "residual": float(self.residual[s]),

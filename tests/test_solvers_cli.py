@@ -1,0 +1,122 @@
+"""tropdeg/cli/solvers.py: tropdeg solver build, solver list, solve."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tropdeg.cli import main
+from tropdeg.experiments.scenes import generate
+
+
+def _pairs_file(tmp_path: Path, pairs: object) -> Path:
+    path = tmp_path / "pairs.json"
+    path.write_text(json.dumps({"pairs": pairs}))
+    return path
+
+
+@pytest.mark.parametrize(
+    "command", [["solver"], ["solver", "build"], ["solver", "list"], ["solve"]]
+)
+def test_every_command_has_help(command: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main([*command, "--help"])
+    assert exc.value.code == 0
+    assert "usage:" in capsys.readouterr().out
+
+
+def test_solver_list_shows_sizes_and_published_ones(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["solver", "list"]) == 0
+    out = capsys.readouterr().out
+    assert "fEl" in out and "103×126" in out and "paper 103×126" in out
+    assert main(["solver", "list", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    names = [s["name"] for s in data["solvers"]]
+    assert names[:2] == ["fEl", "Fl"]
+
+
+def test_solve_prints_the_true_solution(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scene = generate("noise-free", 1, seed=21)
+    path = _pairs_file(tmp_path, scene.pairs[0].tolist())
+    assert main(["solve", "--solver", "fEl", "--points", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["complex_solutions"] == 23
+    best = min(data["solutions"], key=lambda s: abs(s["lambda"] - scene.lam[0]))
+    assert best["lambda"] == pytest.approx(scene.lam[0], rel=1e-8)
+    assert best["f"] == pytest.approx(scene.f[0], rel=1e-8)
+    assert best["residual"] < 1e-8
+    assert np.abs(np.abs(np.vdot(np.array(best["E"]), scene.E[0])) - 1) < 1e-8
+    assert main(["solve", "--solver", "fEl", "--points", str(path)]) == 0
+    assert "real of 23 complex solutions" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "pairs, message",
+    [
+        ([[[0, 0], [1, 1]]] * 2, "too few"),
+        ("nonsense", "every pair"),
+        ([[[0, 0], [1, "x"]]], "every pair"),
+    ],
+)
+def test_bad_points_are_one_line_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], pairs: object, message: str
+) -> None:
+    path = _pairs_file(tmp_path, pairs)
+    assert main(["solve", "--solver", "fEl", "--points", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_repeated_and_degenerate_points_are_one_line_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pairs = generate("noise-free", 1, seed=2).pairs[0].tolist()
+    pairs[3] = pairs[0]
+    assert main(["solve", "--solver", "fEl", "--points", str(_pairs_file(tmp_path, pairs))]) == 2
+    assert "repeat" in capsys.readouterr().err
+    t = np.linspace(0.1, 0.7, 7)
+    line = [[[v, 2 * v], [v, 2 * v]] for v in t]
+    assert main(["solve", "--solver", "fEl", "--points", str(_pairs_file(tmp_path, line))]) == 2
+    assert "rank-deficient" in capsys.readouterr().err
+    nan = tmp_path / "nan.json"
+    nan.write_text('{"pairs": [[[NaN, 0], [1, 1]]]}')
+    assert main(["solve", "--solver", "fEl", "--points", str(nan)]) == 2
+    capsys.readouterr()
+
+
+def test_unknown_solver_and_tampered_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pairs = _pairs_file(tmp_path, generate("noise-free", 1, seed=2).pairs[0].tolist())
+    assert main(["solve", "--solver", "nope.json", "--points", str(pairs)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    from tropdeg.solvers.builtin import template_path
+
+    data = json.loads(template_path("fEl").read_text())
+    data["basis"][0] = [9, 9, 9, 9]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    assert main(["solve", "--solver", str(bad), "--points", str(pairs)]) == 2
+    assert "checksum" in capsys.readouterr().err
+
+
+@pytest.mark.macaulay2
+@pytest.mark.skipif(shutil.which("M2") is None, reason="needs Macaulay2")
+def test_solver_build_then_solve(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Build the 7pt F solver from the model, then solve with the file."""
+    out = tmp_path / "f7.json"
+    assert main(["solver", "build", "--model", "F", "--out", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["template"] == [1, 4] and data["basis"] == data["degree"] == 3
+    rng = np.random.default_rng(0)
+    pairs = _pairs_file(tmp_path, rng.uniform(-1, 1, (7, 2, 2)).tolist())
+    assert main(["solve", "--solver", str(out), "--points", str(pairs), "--json"]) == 0
+    sol = json.loads(capsys.readouterr().out)
+    assert sol["complex_solutions"] == 3
+    for s in sol["solutions"]:
+        assert abs(np.linalg.det(np.array(s["X"]))) < 1e-10
+        assert s["f"] is None and s["lambda"] is None and s["E"] is None

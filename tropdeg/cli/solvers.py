@@ -1,0 +1,238 @@
+"""The ``solver`` and ``solve`` commands: build, list and run minimal solvers (Section 5).
+
+The library is imported inside the run functions, so that ``tropdeg --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from tropdeg.cli.common import CAMERA_MODELS_HELP, command, emit
+
+EPILOG_BUILD = """examples:
+  tropdeg solver build --model Gp --u examples/table1_v.json --out my_solver.json
+  tropdeg solver build --model G --out shared_focal.json      # no distortion: X itself
+  tropdeg solve --solver my_solver.json --points pairs.json
+
+The generator draws a random instance over Z/p, takes the quotient basis B from a Groebner
+basis in Macaulay2 (|B| must be tropdeg's degree of X_[u]), and keeps the smallest stable
+template over the action variables.
+"""
+
+EPILOG_LIST = """examples:
+  tropdeg solver list
+  tropdeg solver list --json
+"""
+
+EPILOG_SOLVE = """examples:
+  tropdeg solve --solver fEl --points pairs.json
+  tropdeg solve --solver my_solver.json --points pairs.json --json
+
+The points file is {"pairs": [[[u_left, v_left], [u_right, v_right]], ...]}, one pair per
+correspondence (7 for fEl).  The left camera multiplies the rows of X, the right camera the
+columns: for fEl (u_l, v_l, 1) X (u_r, v_r, 1 + l (u_r^2 + v_r^2))^T = 0 with
+X = diag(1/f, 1/f, 1) E.  Only real solutions are printed; f is reported positive.
+"""
+
+
+def register(sub: Any, common: argparse.ArgumentParser) -> None:
+    solver = command(
+        sub,
+        common,
+        "solver",
+        help="build or list minimal solvers (elimination templates)",
+        description="Build an elimination template for X_[u] ∩ L, or list the built-in ones.",
+    )
+    ssub = solver.add_subparsers(dest="solver_command", metavar="SUBCOMMAND", required=True)
+    build = command(
+        ssub,
+        common,
+        "build",
+        help="generate a solver for a model and a configuration",
+        epilog=EPILOG_BUILD,
+        description="Generate the elimination template of the minimal problem X_[u] ∩ L.",
+    )
+    build.add_argument("--model", required=True, help=CAMERA_MODELS_HELP)
+    build.add_argument("--u", metavar="FILE", type=Path, help="distortion configuration")
+    build.add_argument("--out", metavar="FILE", type=Path, required=True, help="template file")
+    build.add_argument("--name", default=None, help="the solver's name (default: model_[u])")
+    build.add_argument("--seed", type=int, default=0, help="seed of the random instance")
+    build.add_argument(
+        "--budget",
+        type=float,
+        default=120.0,
+        metavar="SECONDS",
+        help="time for removing rows, per action variable (default 120)",
+    )
+    build.add_argument("--json", action="store_true", help="print the summary as JSON")
+    build.set_defaults(run=cmd_build)
+    lst = command(
+        ssub,
+        common,
+        "list",
+        help="the built-in solvers and their template sizes",
+        epilog=EPILOG_LIST,
+        description="List the built-in solvers, their template sizes and the published ones.",
+    )
+    lst.add_argument("--json", action="store_true", help="print the list as JSON")
+    lst.set_defaults(run=cmd_list)
+    solve = command(
+        sub,
+        common,
+        "solve",
+        help="solve one minimal problem from point pairs",
+        epilog=EPILOG_SOLVE,
+        description="Solve a minimal problem: the real solutions (F or E, f, λ) and residuals.",
+    )
+    solve.add_argument(
+        "--solver", required=True, help="a built-in solver (tropdeg solver list) or a file"
+    )
+    solve.add_argument("--points", required=True, type=Path, metavar="FILE", help="pairs file")
+    solve.add_argument("--json", action="store_true", help="print the solutions as JSON")
+    solve.set_defaults(run=cmd_solve)
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from tropdeg.errors import SolverError
+    from tropdeg.jsonio import check_output, read_json
+    from tropdeg.solvers.builtin import infer_camera
+    from tropdeg.solvers.template import build_template, problem_from_model
+
+    check_output(args.out, "template file")
+    start = time.monotonic()
+    config = None
+    if args.u is not None:
+        config = read_json(args.u, "configuration file", SolverError)
+        if isinstance(config, dict):
+            config = {k: v for k, v in config.items() if k != "description"}
+    camera = infer_camera(str(args.model), config)
+    name = args.name or (
+        f"{Path(str(args.model)).stem}_[u]" if config else Path(str(args.model)).stem
+    )
+    problem = problem_from_model(name, str(args.model), config, camera)
+    tpl = build_template(problem, seed=args.seed, budget=args.budget)
+    tpl.write(args.out)
+    seconds = time.monotonic() - start
+    data = {
+        "name": problem.name,
+        "template": list(tpl.shape),
+        "basis": len(tpl.basis),
+        "degree": problem.degree,
+        "pairs": problem.n_pairs,
+        "unknowns": problem.n_unknowns,
+        "action": f"g{tpl.action + 1}",
+        "seconds": round(seconds, 2),
+        "out": str(args.out),
+    }
+    lines = [
+        f"solver {problem.name}: {problem.n_pairs} pairs, {problem.n_unknowns} unknowns",
+        f"template {tpl.shape[0]}×{tpl.shape[1]}, |B| = {len(tpl.basis)} "
+        f"(tropdeg degree {problem.degree}), action variable g{tpl.action + 1}",
+        f"built in {seconds:.1f} s, written to {args.out}",
+    ]
+    emit(args, data, lines)
+    return 0
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from tropdeg.solvers.builtin import BUILTIN, template_path
+    from tropdeg.solvers.online import load_template
+
+    rows = []
+    for s in BUILTIN:
+        path = template_path(s.name)
+        shape = list(load_template(path).shape) if path.exists() else None
+        rows.append(
+            {
+                "name": s.name,
+                "model": s.model,
+                "description": s.description,
+                "template": shape,
+                "paper": s.paper or None,
+                "autogen": s.autogen or None,
+                "martyushev": s.martyushev or None,
+            }
+        )
+    lines = [f"{'name':7} {'template':>9}  {'published':34} description"]
+    for r in rows:
+        size = "×".join(map(str, r["template"])) if r["template"] else "missing"
+        pub = "; ".join(
+            f"{k} {r[k]}" for k in ("paper", "autogen", "martyushev") if r[k] is not None
+        )
+        lines.append(f"{r['name']:7} {size:>9}  {pub or '-':34} {r['description']}")
+    emit(args, {"solvers": rows}, lines)
+    return 0
+
+
+def _load_solver(spec: str) -> Any:
+    from tropdeg.solvers import Solver
+    from tropdeg.solvers.builtin import builtin_names, builtin_solver
+
+    if spec in builtin_names():
+        return builtin_solver(spec)
+    return Solver.from_file(spec)
+
+
+def _read_pairs(path: Path) -> list[Any]:
+    from tropdeg.errors import SolverError
+    from tropdeg.jsonio import read_json
+
+    data = read_json(path, "points file", SolverError)
+    if not isinstance(data, dict) or "pairs" not in data:
+        raise SolverError(
+            f'points file {str(path)!r} must be {{"pairs": [[[u_left, v_left], [u_right, '
+            "v_right]], ...]}"
+        )
+    pairs = data["pairs"]
+    ok = isinstance(pairs, list) and all(
+        isinstance(p, list)
+        and len(p) == 2
+        and all(
+            isinstance(pt, list)
+            and len(pt) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pt)
+            for pt in p
+        )
+        for p in pairs
+    )
+    if not ok:
+        raise SolverError(
+            f"points file {str(path)!r}: every pair must be [[u_left, v_left], [u_right, "
+            "v_right]] with numbers"
+        )
+    return pairs
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    solver = _load_solver(args.solver)
+    pairs = _read_pairs(args.points)
+    sols = solver.solve(np.array(pairs, dtype=float))
+    real = sols.real_solutions()
+    data = {"solutions": real, "complex_solutions": len(sols), "failed": sols.failed}
+    params = ", ".join(sols.parameters) or "none"
+    lines = [
+        f"{solver.name}: {len(real)} real of {len(sols)} complex solutions"
+        + (" (elimination failed: degenerate instance)" if sols.failed else "")
+    ]
+    for i, s in enumerate(real, start=1):
+        lines.append(f"solution {i}: residual {s['residual']:.2e}")
+        lines.append("  X = " + "; ".join(" ".join(f"{v: .9g}" for v in row) for row in s["X"]))
+        if s["E"] is not None:
+            lines.append("  E = " + "; ".join(" ".join(f"{v: .9g}" for v in row) for row in s["E"]))
+        if solver.problem.camera.focal:
+            lines.append("  f = " + ("none (f² ≤ 0)" if s["f"] is None else f"{s['f']:.12g}"))
+        if s["lambda"] is not None:
+            lam = s["lambda"] if isinstance(s["lambda"], list) else [s["lambda"]]
+            lines.append(
+                "  "
+                + ", ".join(f"{n} = {v:.12g}" for n, v in zip(sols.parameters, lam, strict=True))
+            )
+    if not real:
+        lines.append(f"(no real solutions; parameters: {params})")
+    emit(args, data, lines)
+    return 0
