@@ -135,10 +135,15 @@ def test_dask_local_cluster_equals_local(tmp_path: Path) -> None:
     local = runner.run(exp, tmp_path / "local.parquet", workers=1, progress=False)
     with (
         distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+            n_workers=2,
+            threads_per_worker=1,
+            processes=False,
+            protocol="tcp",
+            dashboard_address=None,
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
+        assert cluster.scheduler_address.startswith("tcp://")  # as --scheduler tcp://host:port
         via = runner.run(exp, tmp_path / "dask.parquet", scheduler=client, progress=False)
         by_address = runner.run(
             exp, tmp_path / "addr.parquet", scheduler=cluster.scheduler_address, progress=False
