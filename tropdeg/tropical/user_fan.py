@@ -215,11 +215,12 @@ def same_fan(a: Fan, b: Fan) -> bool:
     """Whether two fans are the same weighted fan (same convention, rays up to order)."""
     if a.convention is not b.convention or a.ambient_dim != b.ambient_dim:
         return False
-    if len(a.lineality) != len(b.lineality):
-        return False
-    from tropdeg.tropical.fan import _reducer
+    from tropdeg import lattice
 
-    reduce_a = _reducer(a.ambient_dim, [list(v) for v in a.lineality])
-    if any(any(reduce_a(v)) for v in b.lineality):  # the same lineality space
-        return False
+    n = a.ambient_dim
+    rank_a = lattice.rank(a.lineality, n)
+    if rank_a != lattice.rank(b.lineality, n) or rank_a != lattice.rank(
+        [*a.lineality, *b.lineality], n
+    ):
+        return False  # not the same lineality space
     return cone_signature(a) == cone_signature(b)
