@@ -100,3 +100,15 @@ def test_bad_requests(args: tuple[object, ...], match: str) -> None:
 def test_bad_sigma() -> None:
     with pytest.raises(SceneError, match="σ"):
         generate("noise", 2, 1, sigma=-1.0)
+
+
+def test_aim_cube_changes_only_the_orientations() -> None:
+    a = generate("noise-free", 300, seed=6)
+    b = generate("noise-free", 300, seed=6, aim="cube")
+    np.testing.assert_array_equal(a.points, b.points)
+    np.testing.assert_array_equal(a.f, b.f)
+    np.testing.assert_array_equal(a.lam, b.lam)
+    assert not np.allclose(a.pairs, b.pairs)
+    assert np.abs(scenes.epipolar_residuals(b)).max() < 1e-12
+    with pytest.raises(SceneError, match="aim"):
+        generate("noise-free", 1, seed=1, aim="sky")

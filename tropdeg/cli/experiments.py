@@ -74,6 +74,12 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="also count real roots exactly with msolve (about 1.5 s per scene)",
     )
     q.add_argument(
+        "--aim",
+        default="centre",
+        help="where the cameras point: centre (default; both optical axes through the "
+        "scene's centre) or cube (each through a random point of the scene)",
+    )
+    q.add_argument(
         "--refine",
         type=_int,
         default=0,
@@ -129,6 +135,7 @@ def cmd_realroots(args: argparse.Namespace) -> int:
         sigma=args.sigma,
         certify=args.certify,
         refine=args.refine,
+        aim=args.aim,
     )
     runner.check_output_path(args.out)
     start = time.monotonic()

@@ -197,6 +197,7 @@ def summary(
         "seed": exp["seed"],
         "solver": exp["solver"],
         "sigma_pixels": exp.get("sigma"),
+        "aim": exp.get("aim", "centre"),
     }
     if fl is not None:
         doc.update(_float_summary(exp, fl))
@@ -317,8 +318,9 @@ def table_text(doc: dict[str, Any], what: str, label: str = "tropdeg %") -> str:
     number = TABLE_NUMBERS.get((scenario, what))
     head = f"Table {number}" if number else "Table"
     tv = tv_distance(ours, paper) if paper else None
+    aim = ", cameras aimed at random points" if doc.get("aim") == "cube" else ""
     lines = [
-        f"{head} ({scenario}, {name}; {label.split()[0]} on {doc['runs']:,} scenes)"
+        f"{head} ({scenario}{aim}, {name}; {label.split()[0]} on {doc['runs']:,} scenes)"
         + (f": TV distance {tv:.4f}" if tv is not None else "")
     ]
     width = max(6, *(len(_fmt(ours.get(k))) for k in keys)) if keys else 6

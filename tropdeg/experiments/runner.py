@@ -83,6 +83,7 @@ class Experiment:
     certify: bool = False
     msolve_timeout: float = 120.0
     refine: int = 0
+    aim: str = "centre"
 
     def __post_init__(self) -> None:
         if self.scenario not in scene_mod.SCENARIOS:
@@ -100,6 +101,10 @@ class Experiment:
             raise ExperimentError(f"the seed must be an integer ≥ 0, not {self.seed!r}")
         if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 0:
             raise ExperimentError(f"refine must be an integer ≥ 0, not {self.refine!r}")
+        if self.aim not in scene_mod.AIMS:
+            raise ExperimentError(
+                f"unknown aim {self.aim!r}; choose one of {', '.join(scene_mod.AIMS)}"
+            )
         if self.sigma is not None and (not np.isfinite(self.sigma) or self.sigma < 0):
             raise ExperimentError(f"σ must be a finite number ≥ 0 pixels, not {self.sigma!r}")
 
@@ -112,7 +117,12 @@ class Experiment:
         return start, min(start + self.chunk_size, self.runs)
 
     def manifest(self) -> dict[str, Any]:
-        return {"format": FORMAT, "version": FORMAT_VERSION, "experiment": asdict(self)}
+        """What the results file records.  ``aim`` came after the first files were written;
+        it is recorded only when it is not the default, so those files still match."""
+        fields = asdict(self)
+        if fields["aim"] == "centre":
+            del fields["aim"]
+        return {"format": FORMAT, "version": FORMAT_VERSION, "experiment": fields}
 
 
 @dataclass
@@ -215,7 +225,7 @@ def chunk_scenes(exp: Experiment, index: int) -> tuple[scene_mod.Scenes, np.ndar
     :mod:`tropdeg.experiments.certified`."""
     start, stop = exp.chunk_range(index)
     seq = np.random.SeedSequence(exp.seed, spawn_key=(index,))
-    batch = scene_mod.generate(exp.scenario, stop - start, seq, sigma=exp.sigma)
+    batch = scene_mod.generate(exp.scenario, stop - start, seq, sigma=exp.sigma, aim=exp.aim)
     pairs = np.ascontiguousarray(batch.pairs[:, :MINIMAL_POINTS])
     if exp.certify:
         from tropdeg.experiments import certified

@@ -67,6 +67,9 @@ DEFAULT_SIGMA = {"noise-free": 0.0, "noise": 2.0, "sideways": 0.0}
 DEFAULT_POINTS = {"noise-free": 7, "noise": 7, "sideways": 100}
 """Points per scene per scenario."""
 
+AIMS: tuple[str, ...] = ("centre", "cube")
+"""Where the cameras point (see :func:`generate`); ``"centre"`` is the default."""
+
 CUBE = 10.0
 DISTANCE = (20.0, 40.0)
 FOCAL = (0.5, 2.5)
@@ -116,10 +119,13 @@ def _unit(rng: np.random.Generator, shape: tuple[int, ...]) -> Array:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _look_at(centres: Array, rng: np.random.Generator) -> Array:
-    """World-to-camera rotations whose optical axis (row 3) points from ``centres`` to 0."""
+def _look_at(
+    centres: Array, rng: np.random.Generator | None = None, roll: Array | None = None
+) -> Array:
+    """World-to-camera rotations whose optical axis (row 3) points from ``centres`` to 0;
+    the roll about it from ``roll`` (n, 3) or a draw from ``rng``."""
     z = -centres / np.linalg.norm(centres, axis=-1, keepdims=True)
-    a = rng.standard_normal(centres.shape)
+    a = roll if roll is not None else rng.standard_normal(centres.shape)  # type: ignore[union-attr]
     x = a - np.sum(a * z, axis=-1, keepdims=True) * z
     x /= np.linalg.norm(x, axis=-1, keepdims=True)
     y = np.cross(z, x)
@@ -182,6 +188,7 @@ def generate(
     seed: int | np.random.SeedSequence,
     n_points: int | None = None,
     sigma: float | None = None,
+    aim: str = "centre",
 ) -> Scenes:
     """``n_scenes`` scenes of ``scenario`` drawn from ``seed``; see the module docstring.
 
@@ -191,10 +198,17 @@ def generate(
         seed: an int ≥ 0 or a ``numpy.random.SeedSequence``.
         n_points: points per scene (default 7, or 100 for ``sideways``).
         sigma: image noise in pixels (default 2 for ``noise``, else 0).
+        aim: where the cameras of ``noise-free`` and ``noise`` point: ``"centre"`` (both
+            optical axes through the origin, so they meet) or ``"cube"`` (each through its
+            own point uniform in [−10, 10]³, drawn after the rolls; the scene, the cameras'
+            centres, f and λ are those of ``"centre"``).  Ignored for ``sideways``.
 
     Raises:
-        SceneError: an unknown scenario, a negative count, fewer than 1 point, a negative σ.
+        SceneError: an unknown scenario, a negative count, fewer than 1 point, a negative σ,
+            an unknown aim.
     """
+    if aim not in AIMS:
+        raise SceneError(f"unknown aim {aim!r}; choose one of {', '.join(AIMS)}")
     if scenario not in SCENARIOS:
         raise SceneError(f"unknown scenario {scenario!r}; choose one of {', '.join(SCENARIOS)}")
     if isinstance(n_scenes, bool) or not isinstance(n_scenes, int | np.integer) or n_scenes < 0:
@@ -231,8 +245,16 @@ def generate(
     else:
         c_left = rng.uniform(*DISTANCE, size=b)[:, None] * _unit(rng, (b,))
         c_right = rng.uniform(*DISTANCE, size=b)[:, None] * _unit(rng, (b,))
-        r_left = _look_at(c_left, rng)
-        r_right = _look_at(c_right, rng)
+        if aim == "cube":
+            # the rolls are drawn as for "centre", then the two aim points
+            roll_left = rng.standard_normal((b, 3))
+            roll_right = rng.standard_normal((b, 3))
+            targets = rng.uniform(-CUBE, CUBE, size=(2, b, 3))
+            r_left = _look_at(c_left - targets[0], roll=roll_left)
+            r_right = _look_at(c_right - targets[1], roll=roll_right)
+        else:
+            r_left = _look_at(c_left, rng)
+            r_right = _look_at(c_right, rng)
 
     cam_left = np.einsum("bij,bnj->bni", r_left, points - c_left[:, None, :])
     cam_right = np.einsum("bij,bnj->bni", r_right, points - c_right[:, None, :])
