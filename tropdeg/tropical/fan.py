@@ -60,6 +60,8 @@ class FanMemo:
     lattice_bases: dict[int, IntMatrix] = field(default_factory=dict)
     # the facets and inward normals of a cone, by its rays (Fan.facets_of)
     facets: dict[tuple[int, ...], Facets] = field(default_factory=dict)
+    # an integer basis of the annihilator of a face's span, by its rays (Fan.annihilator)
+    kernels: dict[tuple[int, ...], IntMatrix] = field(default_factory=dict)
     # lineality basis + independent rays of a face, by its rays (tropdeg.engine.problem)
     face_bases: dict[tuple[int, ...], IntMatrix] = field(default_factory=dict)
     # the batched engine's arrays of the face lattice (tropdeg.engine.batched)
@@ -190,6 +192,16 @@ class Fan:
             bases[cone_index] = lattice.saturation(gens, self.ambient_dim)
         return bases[cone_index]
 
+    def annihilator(self, ray_indices: tuple[int, ...]) -> IntMatrix:
+        """An integer basis of the functionals that vanish on the span of a face (memoised:
+        the face lattice and the balancing check both need it for every codim-1 face)."""
+        kernels = self.memo.kernels
+        if ray_indices not in kernels:
+            kernels[ray_indices] = lattice.integer_kernel(
+                self.cone_generators(ray_indices), self.ambient_dim
+            )
+        return kernels[ray_indices]
+
     def facets_of(self, ray_indices: tuple[int, ...]) -> Facets:
         """The facets of a cone, each as (its rays, an inward integer normal).
 
@@ -259,14 +271,18 @@ class Fan:
         Balancing [Maclagan–Sturmfels, Definition 3.3.1] says Σ_{σ ⊃ τ} m_σ·u_{σ/τ} = 0,
         where u_{σ/τ} is the primitive generator of π(σ).  The sum is the defect.
         """
-        n = self.ambient_dim
+        top = self.dim - self.lineality_dim
         adjacent: dict[tuple[int, ...], list[int]] = {}
         for idx, cone in enumerate(self.maximal_cones):
-            for rays, _ in self.facets_of(cone):
+            if len(cone) == top:  # simplicial: every (top-1)-subset is a facet
+                facets = [tuple(r for r in cone if r != x) for x in cone]
+            else:
+                facets = [rays for rays, _ in self.facets_of(cone)]
+            for rays in facets:
                 adjacent.setdefault(rays, []).append(idx)
         defects = []
         for tau, cones in adjacent.items():
-            quotient = lattice.integer_kernel(self.cone_generators(tau), n)
+            quotient = self.annihilator(tau)
             total = [0] * len(quotient)
             for idx in cones:
                 outside = next(i for i in self.maximal_cones[idx] if i not in tau)
@@ -655,12 +671,7 @@ class FaceLattice:
                     below.setdefault(f, None)
             ray_sets[j - 1] = sorted(below)
         facet_lists[0] = [()]
-        perp: dict[tuple[int, ...], IntMatrix] = {}
-
-        def annihilator(rays: tuple[int, ...]) -> IntMatrix:
-            if rays not in perp:
-                perp[rays] = lattice.integer_kernel(fan.cone_generators(rays), n)
-            return perp[rays]
+        annihilator = fan.annihilator
 
         arrays = []
         for j in range(top + 1):
