@@ -85,6 +85,12 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         default=0,
         help="Gauss-Newton steps after the eigenvectors (default 0, as the paper's solver)",
     )
+    q.add_argument(
+        "--grid-bits",
+        type=_int,
+        default=12,
+        help="with --certify: round the data to multiples of 2^-BITS (default 12)",
+    )
     q.add_argument("--workers", type=_int, default=None, help="local processes")
     q.add_argument(
         "--scheduler",
@@ -136,6 +142,7 @@ def cmd_realroots(args: argparse.Namespace) -> int:
         certify=args.certify,
         refine=args.refine,
         aim=args.aim,
+        grid_bits=args.grid_bits,
     )
     runner.check_output_path(args.out)
     start = time.monotonic()

@@ -30,8 +30,11 @@ from numpy.typing import NDArray
 
 from tropdeg.errors import ToolError
 
-GRID_BITS = 24
-"""Data are rounded to multiples of 2^-24 (6e-8 units, 3e-5 pixels) before certifying."""
+GRID_BITS = 12
+"""Data are rounded to multiples of 2^-12 (2.4e-4 units, 0.12 pixels; the rounding error's
+RMS is 0.035 pixels) before certifying.  The floating-point solver is run on the same rounded
+data, so the comparison is of one rational instance.  msolve's time grows with the size of
+the coefficients: one scene takes about 1.6 s at 12 bits, 4.4 s at 24 bits here."""
 
 VARIABLES = ("g1", "g2", "g3", "g4", "s")
 

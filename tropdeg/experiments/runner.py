@@ -84,6 +84,7 @@ class Experiment:
     msolve_timeout: float = 120.0
     refine: int = 0
     aim: str = "centre"
+    grid_bits: int = 12
 
     def __post_init__(self) -> None:
         if self.scenario not in scene_mod.SCENARIOS:
@@ -101,6 +102,12 @@ class Experiment:
             raise ExperimentError(f"the seed must be an integer ≥ 0, not {self.seed!r}")
         if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 0:
             raise ExperimentError(f"refine must be an integer ≥ 0, not {self.refine!r}")
+        if (
+            isinstance(self.grid_bits, bool)
+            or not isinstance(self.grid_bits, int)
+            or not (1 <= self.grid_bits <= 40)
+        ):
+            raise ExperimentError(f"grid bits must be an integer in 1..40, not {self.grid_bits!r}")
         if self.aim not in scene_mod.AIMS:
             raise ExperimentError(
                 f"unknown aim {self.aim!r}; choose one of {', '.join(scene_mod.AIMS)}"
@@ -118,10 +125,13 @@ class Experiment:
 
     def manifest(self) -> dict[str, Any]:
         """What the results file records.  ``aim`` came after the first files were written;
-        it is recorded only when it is not the default, so those files still match."""
+        it is recorded only when it is not the default, so those files still match;
+        ``grid_bits`` only for a certified run."""
         fields = asdict(self)
         if fields["aim"] == "centre":
             del fields["aim"]
+        if not self.certify:
+            del fields["grid_bits"]  # only a certified run rounds its data
         return {"format": FORMAT, "version": FORMAT_VERSION, "experiment": fields}
 
 
@@ -230,7 +240,7 @@ def chunk_scenes(exp: Experiment, index: int) -> tuple[scene_mod.Scenes, np.ndar
     if exp.certify:
         from tropdeg.experiments import certified
 
-        pairs = certified.round_pairs(pairs)
+        pairs = certified.round_pairs(pairs, exp.grid_bits)
     return batch, pairs
 
 
