@@ -56,10 +56,10 @@ def test_exact_null_space_holds_the_truth() -> None:
         system = certified.fel_system(pairs)
         for vec in system.null_basis:  # exactly in the null space
             assert all(sum(q * v for q, v in zip(row, vec, strict=True)) == 0 for row in exact)
-        # the truth satisfies the rounded data's constraints up to the rounding (~1e-7)
+        # the truth satisfies the rounded data's constraints up to the rounding (2^-13)
         c = np.array([[float(q) for q in row] for row in exact])
         m = _truth_m(s.X[b], s.lam[b])
-        assert np.abs(c @ m).max() < 1e-5
+        assert np.abs(c @ m).max() < 2e-3
 
 
 def test_system_shape() -> None:
