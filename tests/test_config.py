@@ -1,4 +1,4 @@
-"""Tests for tropdeg.models.config: distortion configurations u and the matrix ũ (paper Sect. 2, 4)."""
+"""tropdeg.models.config: distortion configurations u and the matrix ũ (paper Sect. 2, 4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The driver's error policy (tropdeg.engine.count): only a capacity limit falls back, and it says so.
+"""The driver's error policy (tropdeg.engine.count): only a capacity limit falls back, loudly.
 
 Each test forces one kind of failure in the batched engine and checks what the user sees.
 """

@@ -1,4 +1,4 @@
-"""Tests for tropdeg.algebra.section (finite-field linear-section counts) and its Macaulay2 runner."""
+"""tropdeg.algebra.section (finite-field linear-section counts) and its Macaulay2 runner."""
 
 from __future__ import annotations
 
