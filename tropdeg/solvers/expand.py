@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from fractions import Fraction
 from itertools import combinations_with_replacement
+from typing import Any
 
 import numpy as np
 
@@ -228,13 +229,34 @@ class PolyEval:
             out = out * mp[..., idx[:, a]]
         return out
 
+    CHUNK = 256
+    """Points per pass, so that the gathered monomials stay in the cache."""
+
+    def _chunked(self, fn: Any, m: np.ndarray) -> Any:
+        flat = m.reshape(-1, m.shape[-1])
+        if flat.shape[0] <= self.CHUNK:
+            return fn(m)
+        parts = [fn(flat[a : a + self.CHUNK]) for a in range(0, flat.shape[0], self.CHUNK)]
+        if isinstance(parts[0], tuple):
+            return tuple(
+                np.concatenate(col, axis=0).reshape(*m.shape[:-1], *col[0].shape[1:])
+                for col in zip(*parts, strict=True)
+            )
+        return np.concatenate(parts, axis=0).reshape(*m.shape[:-1], *parts[0].shape[1:])
+
     def values(self, m: np.ndarray) -> np.ndarray:
         """g_i(m), shape (..., G)."""
-        mp = np.concatenate([m, np.ones((*m.shape[:-1], 1), dtype=m.dtype)], axis=-1)
-        return self._sum_values(self._monomials(mp, self.idx))
+        return self._chunked(self._values, m)  # type: ignore[no-any-return]
 
     def jacobian(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(g(m) of shape (..., G), ∂g_i/∂m_j of shape (..., G, N+1))."""
+        return self._chunked(self._jacobian, m)  # type: ignore[no-any-return]
+
+    def _values(self, m: np.ndarray) -> np.ndarray:
+        mp = np.concatenate([m, np.ones((*m.shape[:-1], 1), dtype=m.dtype)], axis=-1)
+        return self._sum_values(self._monomials(mp, self.idx))
+
+    def _jacobian(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         mp = np.concatenate([m, np.ones((*m.shape[:-1], 1), dtype=m.dtype)], axis=-1)
         val = self._sum_values(self._monomials(mp, self.idx))
         jac = np.zeros((*m.shape[:-1], self.n_polys * self.width), dtype=mp.dtype)

@@ -333,42 +333,47 @@ class Template:
         return m, failed
 
 
-def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 1) -> np.ndarray:
+def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 2) -> np.ndarray:
     """Gauss–Newton steps on g_i(K (γ, 1)) = 0 in the unknowns γ, from the points m.
 
-    m (B, S, N+1) → γ by least squares in the basis K (B, N+1, k), normalised to γ_k = 1;
-    each step solves (JᴴJ) δ = −Jᴴ g with J = ∇g(m) K_{:, :k−1} (stacked normal equations).
-    Points that do not improve are kept as they were.
+    m (B, S, N+1) → γ by least squares in the orthonormal basis K (B, N+1, k), in the chart
+    γ_k = 1; each step solves (JᴴJ) δ = −Jᴴ g with J = ∇g(m) K_{:, :k−1} (stacked normal
+    equations) over all generators of I(X_[u]).  Points whose residual does not decrease are
+    returned unchanged.
     """
     n = kernel.shape[2] - 1
     kh = np.swapaxes(kernel.conj(), 1, 2)
-    coords = np.einsum("blj,bsj->bsl", kh, m)  # orthonormal K: least-squares coordinates
+    coords = np.einsum("blj,bsj->bsl", kh, m)
     with np.errstate(divide="ignore", invalid="ignore"):
         gam = coords[..., :n] / coords[..., n:]
     kk = kernel[:, None, :, :n]
-    k0 = kernel[:, None, :, n]
-    best = m
-    val0 = np.abs(evaluator.values(_unit(m))).max(axis=-1)
-    for _ in range(steps):
-        cur = np.einsum("bjl,bsl->bsj", kernel[:, :, :n], gam) + kernel[:, None, :, n]
-        val, jac = evaluator.jacobian(cur)
+    eye = np.eye(n)
+
+    def point(g: np.ndarray) -> np.ndarray:
+        return np.einsum("bjl,bsl->bsj", kernel[:, :, :n], g) + kernel[:, None, :, n]
+
+    start = point(gam)
+    val, jac = evaluator.jacobian(start)
+    val0 = np.abs(val).max(axis=-1)
+    for step in range(steps):
         jg = jac @ kk  # (B, S, G, n)
         jh = np.swapaxes(jg.conj(), -1, -2)
         a = jh @ jg
-        rhs = -(jh @ val[..., None])[..., 0]
-        a = a + 1e-14 * np.trace(a, axis1=-2, axis2=-1).real[..., None, None] * np.eye(n)
+        rhs = -(jh @ val[..., None])
+        a = a + 1e-14 * np.abs(np.trace(a, axis1=-2, axis2=-1))[..., None, None] * eye
         with np.errstate(all="ignore"):
             try:
-                delta = np.linalg.solve(a, rhs[..., None])[..., 0]
+                delta = np.linalg.solve(a, rhs)[..., 0]
             except np.linalg.LinAlgError:
                 break
-        gam = gam + delta
-    del k0
-    cur = np.einsum("bjl,bsl->bsj", kernel[:, :, :n], gam) + kernel[:, None, :, n]
+        gam = gam + np.where(np.isfinite(delta), delta, 0)
+        if step + 1 < steps:
+            val, jac = evaluator.jacobian(point(gam))
+    cur = point(gam)
     with np.errstate(all="ignore"):
-        val1 = np.abs(evaluator.values(_unit(cur))).max(axis=-1)
+        val1 = np.abs(evaluator.values(cur)).max(axis=-1)
         better = np.isfinite(val1) & (val1 < val0)
-    return np.where(better[..., None], cur, best)
+    return np.where(better[..., None], cur, m)
 
 
 def _unit(m: np.ndarray) -> np.ndarray:
@@ -376,12 +381,43 @@ def _unit(m: np.ndarray) -> np.ndarray:
         return m / np.abs(m).max(axis=-1, keepdims=True)
 
 
-def load_template(path: str | Path) -> Template:
-    """Read a template file, refusing one whose checksum does not match."""
-    from tropdeg.jsonio import read_json
+MAX_TEMPLATE_BYTES = 64 * 1024 * 1024
 
-    data = read_json(Path(path), "solver template", SolverError)
-    return Template.from_json(data, where=str(path))
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise SolverError(f"the template repeats the key {key!r}")
+        out[key] = value
+    return out
+
+
+def load_template(path: str | Path) -> Template:
+    """Read a template file, refusing one whose checksum does not match.
+
+    One-line :class:`SolverError` for a missing, oversized, non-UTF-8 or malformed file.
+    """
+    p = Path(path)
+    try:
+        if p.stat().st_size > MAX_TEMPLATE_BYTES:
+            raise SolverError(f"template {str(p)!r} is larger than {MAX_TEMPLATE_BYTES} bytes")
+        text = p.read_bytes().decode("utf-8")
+        data = json.loads(text, object_pairs_hook=_unique_keys)
+    except FileNotFoundError:
+        raise SolverError(
+            f"no solver template {str(p)!r}; give a built-in name (tropdeg solver list) or a "
+            "file written by 'tropdeg solver build'"
+        ) from None
+    except IsADirectoryError:
+        raise SolverError(f"{str(p)!r} is a folder, not a solver template") from None
+    except OSError as exc:
+        raise SolverError(f"cannot read template {str(p)!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise SolverError(f"template {str(p)!r} is not UTF-8 text") from None
+    except ValueError as exc:
+        raise SolverError(f"template {str(p)!r} is not valid JSON ({exc})") from None
+    return Template.from_json(data, where=str(p))
 
 
 def relative_residuals(

@@ -184,7 +184,7 @@ class Solver:
 
     # ---- solving --------------------------------------------------------------------------
 
-    def solve(self, pairs: object, refine: int = 3) -> Solutions:
+    def solve(self, pairs: object, refine: int = 2) -> Solutions:
         """Solve one instance, pairs (n, 2, 2); raises :class:`SolverError` on bad input.
 
         Repeated points, a wrong number of pairs, NaN/inf and a rank-deficient constraint
@@ -215,7 +215,7 @@ class Solver:
             )
         return one
 
-    def solve_batch(self, pairs: object, residuals: bool = True, refine: int = 3) -> BatchSolutions:
+    def solve_batch(self, pairs: object, residuals: bool = True, refine: int = 2) -> BatchSolutions:
         """Solve B instances, pairs (B, n, 2, 2), with stacked linear algebra.
 
         Degenerate instances are flagged in ``failed`` (never raise, never guess).

@@ -391,12 +391,17 @@ def _greedy(
     return keep
 
 
-def _independent_rows(mac: _Macaulay, keep: np.ndarray) -> np.ndarray:
-    """A maximal linearly independent subset of the kept rows (the same row space)."""
-    idx = np.flatnonzero(keep)
+def _independent_rows(
+    mac: _Macaulay, keep: np.ndarray, prefer: Sequence[int] | None = None
+) -> np.ndarray:
+    """A maximal linearly independent subset of the kept rows (the same row space).
+
+    Rows earlier in ``prefer`` are taken first (pivots of the transposed matrix).
+    """
+    idx = [int(r) for r in (prefer if prefer is not None else range(len(keep))) if keep[r]]
     pivots = _rref_pivots(np.ascontiguousarray(mac.matrix[idx].T), mac.p)
     out = np.zeros_like(keep)
-    out[idx[pivots]] = True
+    out[[idx[j] for j in pivots]] = True
     return out
 
 
@@ -456,6 +461,11 @@ def _build_for_action(
             key=lambda r: (-(sum(rows[r][1]) + degrees[rows[r][0]]), -sum(rows[r][1]), r),
         )
         deadline = time.monotonic() + budget
+        # one exact elimination first: the same row space from the low-degree rows
+        keep = _independent_rows(mac, keep, prefer=order[::-1])
+        keep = _prune_lonely(mac, keep)
+        if not mac.feasible(keep):
+            keep = np.ones(len(rows), dtype=bool)
         keep = _greedy(mac, keep, order, deadline)
         keep = _independent_rows(mac, keep)
         kept_rows, e_cols = _template_from_rows(mac, keep)
