@@ -246,11 +246,11 @@ class PolyEval:
 
     def values(self, m: np.ndarray) -> np.ndarray:
         """g_i(m), shape (..., G)."""
-        return self._chunked(self._values, m)  # type: ignore[no-any-return]
+        return self._chunked(self._values, m)
 
     def jacobian(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(g(m) of shape (..., G), ∂g_i/∂m_j of shape (..., G, N+1))."""
-        return self._chunked(self._jacobian, m)  # type: ignore[no-any-return]
+        return self._chunked(self._jacobian, m)
 
     def _values(self, m: np.ndarray) -> np.ndarray:
         mp = np.concatenate([m, np.ones((*m.shape[:-1], 1), dtype=m.dtype)], axis=-1)
