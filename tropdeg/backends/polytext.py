@@ -197,7 +197,7 @@ def _mul(a: Terms, b: Terms) -> Terms:
         if sum(m) > MAX_DEGREE:
             raise PolynomialError(f"has degree {sum(m)}; the limit is {MAX_DEGREE}")
         return {m: ca * cb}
-    if len(a) * len(b) > 50 * MAX_TERMS:
+    if len(a) * len(b) > 10 * MAX_TERMS:
         raise PolynomialError(f"expands to more than {MAX_TERMS} terms")
     out: Terms = {}
     for ma, ca in a.items():
@@ -213,6 +213,9 @@ def _mul(a: Terms, b: Terms) -> Terms:
 
 
 def _power(base: Terms, e: int, n: int) -> Terms:
+    top = max((sum(m) for m in base), default=0)
+    if top * e > MAX_DEGREE:
+        raise PolynomialError(f"has degree {top * e}; the limit is {MAX_DEGREE}")
     if len(base) == 1:  # a monomial: no expansion
         ((m, c),) = base.items()
         out = {tuple(x * e for x in m): c**e}

@@ -71,24 +71,56 @@ class Terminated(SystemExit):
         self.signum = signum
 
 
+class _Deferral:
+    """Signals that arrive while :func:`critical` runs wait until it ends (one at a time)."""
+
+    depth = 0
+    pending: int | None = None
+
+
+def _exception(signum: int) -> BaseException:
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
+def _handler(signum: int, _frame: object) -> None:
+    if _Deferral.depth:
+        _Deferral.pending = signum
+        return
+    raise _exception(signum)
+
+
+@contextlib.contextmanager
+def critical() -> Iterator[None]:
+    """A block that a signal must not cut in two (starting a tool before its pid is known,
+    removing a temporary folder): a signal inside is raised when the block ends."""
+    _Deferral.depth += 1
+    try:
+        yield
+    finally:
+        _Deferral.depth -= 1
+        if not _Deferral.depth and _Deferral.pending is not None:
+            signum, _Deferral.pending = _Deferral.pending, None
+            raise _exception(signum)
+
+
 @contextlib.contextmanager
 def signals_as_exit() -> Iterator[None]:
-    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` (main thread only).
+    """Within the block, SIGTERM and SIGHUP raise :class:`Terminated` and SIGINT
+    KeyboardInterrupt, except inside :func:`critical` (main thread only; elsewhere a no-op).
 
     So ``finally`` blocks and context managers (killing a tool's process group, removing a
-    temporary folder or file) run before the process exits.  Elsewhere a no-op.
+    temporary folder or file) run before the process exits.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-
-    def handler(signum: int, _frame: object) -> None:
-        raise Terminated(signum)
-
     previous = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
+    for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT):
         with contextlib.suppress(ValueError, OSError):  # not the main interpreter
-            previous[sig] = signal.signal(sig, handler)
+            old = signal.getsignal(sig)
+            if sig == signal.SIGINT and old is not signal.default_int_handler:
+                continue  # SIGINT ignored or handled by the caller: leave it alone
+            previous[sig] = signal.signal(sig, _handler)
     try:
         yield
     finally:
@@ -193,6 +225,7 @@ def run(
     cmd = (binary, *args)
     start = time.monotonic()
     with signals_as_exit():
+        _Deferral.depth += 1  # a signal now would leave a tool whose pid is not yet known
         try:
             proc = subprocess.Popen(
                 cmd,
@@ -204,8 +237,12 @@ def run(
                 cwd=cwd,
             )
         except OSError as exc:
+            with critical():
+                _Deferral.depth -= 1
             raise ToolError(f"cannot start {binary}: {exc.strerror}; {tool.install_hint}") from None
         try:
+            with critical():  # the signal that arrived while starting, if any, is raised here
+                _Deferral.depth -= 1
             out, err = _communicate(proc, stdin_text, limit, on_stderr_line)
         except subprocess.TimeoutExpired:
             raise ToolError(
@@ -213,7 +250,8 @@ def run(
                 "TROPDEG_TIMEOUT) if the input is meant to be this large"
             ) from None
         finally:
-            _kill(proc)  # the tool and anything it left behind, however the call ends
+            with critical():  # the tool and anything it left behind, however the call ends
+                _kill(proc)
     if proc.returncode != 0:
         raise ToolError(
             f"'{shown}' failed with exit code {proc.returncode}: {error_line(err, out)}"

@@ -21,10 +21,11 @@ import warnings
 from collections.abc import Sequence
 
 from tropdeg import __version__
+from tropdeg.cli.common import stdout_error
 from tropdeg.errors import TropdegError
 
 # The command modules, in the order of ``tropdeg --help``.
-COMMAND_MODULES = ("degree", "fan", "config", "chambers", "ideal", "experiments")
+COMMAND_MODULES = ("degree", "fan", "config", "chambers", "ideal", "experiments", "solvers")
 
 ISSUES = "please report it with this command line"
 
@@ -68,7 +69,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _show_warning
     try:
         code: int = args.run(args)
-        sys.stdout.flush()
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:  # a full device, say: the output is lost, which is no success
+            print(f"tropdeg: error: {stdout_error(exc)}", file=sys.stderr)
+            return 2
         return code
     except TropdegError as exc:
         if args.debug:

@@ -28,11 +28,51 @@ def add_model(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", required=True, help=CAMERA_MODELS_HELP)
 
 
+def add_timeout(p: argparse.ArgumentParser) -> None:
+    """``--timeout``: the time limit of each run of an external tool (gfan, Macaulay2)."""
+    p.add_argument(
+        "--timeout",
+        metavar="SECONDS",
+        type=float,
+        default=None,
+        help="time limit of each run of gfan or Macaulay2 (default: $TROPDEG_TIMEOUT, else "
+        "3600); a run that takes longer is killed and is a one-line error",
+    )
+
+
+def apply_timeout(args: argparse.Namespace) -> None:
+    """Make ``--timeout`` the limit of every later tool run (tropdeg.backends.process)."""
+    if getattr(args, "timeout", None) is not None:
+        from tropdeg.backends.process import set_default_timeout
+
+        set_default_timeout(args.timeout)
+
+
+def stdout_error(exc: OSError) -> str:
+    """The one-line message for standard output that cannot be written (e.g. /dev/full)."""
+    return (
+        f"cannot write to standard output: {exc.strerror or exc}; redirect it to a file or "
+        "device with room"
+    )
+
+
+def write_stdout(text: str) -> None:
+    """Write ``text`` to standard output; a failed write is a one-line OutputError."""
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        from tropdeg.errors import OutputError
+
+        raise OutputError(stdout_error(exc)) from None
+
+
 def emit(args: argparse.Namespace, data: dict[str, Any], lines: Sequence[str]) -> None:
-    if getattr(args, "json", False):
-        print(json.dumps(data, indent=2))
-    else:
-        print("\n".join(lines))
+    """Print the result, as JSON with ``--json``; a failed write is an OutputError."""
+    text = json.dumps(data, indent=2) if getattr(args, "json", False) else "\n".join(lines)
+    write_stdout(text + "\n")
 
 
 def progress(done: int, total: int) -> None:

@@ -7,11 +7,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from tropdeg.cli.common import add_model, command, emit
+from tropdeg.cli.common import add_model, command, emit, write_stdout
 
 EPILOG_CONFIG = """examples:
   tropdeg config radial --left 1 --right 1 --shared   # Table 1's u
@@ -79,9 +78,9 @@ def cmd_config_radial(args: argparse.Namespace) -> int:
     text = json.dumps(cfg.to_json(), indent=1) + "\n"
     if args.out is not None:
         write_output(args.out, text, "configuration file")
-        print(f"wrote {args.out}: r = {cfg.r}, N = {cfg.N} ({cfg.N + 1} coordinates)")
+        write_stdout(f"wrote {args.out}: r = {cfg.r}, N = {cfg.N} ({cfg.N + 1} coordinates)\n")
     else:
-        sys.stdout.write(text)
+        write_stdout(text)
     return 0
 
 
