@@ -145,7 +145,7 @@ def test_progress_reads_gfan_log_lines():
     progress = Progress(said.append, orbits=False, every=0.0)
     progress("Saturating with respect to variable 0.")
     progress("Boundary edges in bipartite graph: 3, Completed ridges: 7, Completed facets: 5, X")
-    assert progress.facets == 5 and said and "5 maximal cones found so far" in said[0]
+    assert progress.facets == 5 and said and "maximal cones found so far: 5" in said[0]
     assert "orbits" in Progress(said.append, orbits=True).describe()
 
 
@@ -203,3 +203,15 @@ def test_grassmannian_3_6_with_its_symmetry(user_cache):
     assert variety.provenance["symmetry"]["order"] == 720
     assert tropdeg.degree(model).degree == 42
     print(f"G(3,6) with symmetry: {seconds:.1f} s")
+
+
+def test_a_certificate_of_a_model_with_symmetry_checks(tmp_path, user_cache, capsys):
+    path = _write(tmp_path, "g25.json", _g25_parametrized())
+    u = _write(tmp_path, "u.json", {"u": [0] * 9 + [1]})
+    cert = tmp_path / "cert.json"
+    assert main(["degree", "--model", str(path), "--u", str(u), "--certificate", str(cert)]) == 0
+    data = json.loads(cert.read_text())
+    assert data["fan"]["fan_key"] == fan_key(load_model(path)) != data["fan"]["ideal_hash"]
+    capsys.readouterr()
+    assert main(["check", str(cert)]) == 0
+    assert "degree      5" in capsys.readouterr().out

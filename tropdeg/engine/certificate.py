@@ -81,6 +81,14 @@ def document(
         "fan": {
             "model": variety.model.name,
             "ideal_hash": variety.model.ideal_hash(),
+            # a fan computed with a symmetry or a parametrisation is cached under a hash of
+            # the ideal and both (tropdeg.tropical.user_fan.fan_key)
+            **(
+                {"fan_key": variety.provenance["fan_key"]}
+                if variety.provenance.get("fan_key", variety.model.ideal_hash())
+                != variety.model.ideal_hash()
+                else {}
+            ),
             "coordinates": list(cfg.coordinates),
             "lineality": [list(v) for v in fan.lineality],
         },
@@ -193,10 +201,14 @@ def reference(data: Any) -> Reference:
         raise CertificateError(
             f"the ideal hash {ideal_hash[:12]}... is not that of the built-in model {name}"
         )
+    key = data["fan"].get("fan_key", ideal_hash)  # only a model with a symmetry has one
     try:
-        path = cache.user_fan_path(ideal_hash)
+        cache.user_fan_path(ideal_hash)
+        path = cache.user_fan_path(key if isinstance(key, str) else "")
     except CacheError:
-        raise CertificateError("malformed certificate: fan.ideal_hash is not a sha256") from None
+        raise CertificateError(
+            "malformed certificate: fan.ideal_hash or fan.fan_key is not a sha256"
+        ) from None
     if not path.exists():
         raise CertificateError(
             f"no trop(X) with the certificate's ideal hash {ideal_hash[:12]}... is cached, so "
@@ -210,6 +222,15 @@ def reference(data: Any) -> Reference:
         raise CertificateError(f"the cached fan {path} records no usable ideal") from None
     if model.ideal_hash() != ideal_hash:
         raise CertificateError(f"the cached fan {path} records an ideal of another hash")
+    if key != ideal_hash:  # computed with a symmetry or a parametrisation: the same ones
+        from tropdeg.tropical.user_fan import fan_key, with_recorded_help
+
+        try:
+            model = with_recorded_help(model, prov)
+        except ModelError:
+            raise CertificateError(f"the cached fan {path} records no usable symmetry") from None
+        if fan_key(model) != key:
+            raise CertificateError(f"the cached fan {path} records another fan key")
     v = tropical_variety(model)
     return Reference(v.model, v.fan, v.stabilizer, v.source)
 

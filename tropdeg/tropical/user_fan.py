@@ -71,6 +71,27 @@ def fan_key(model: Model) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def with_recorded_help(model: Model, provenance: dict[str, Any]) -> Model:
+    """``model`` with the symmetry and parametrisation recorded in a cached fan's provenance
+    (as :func:`_compute_user_fan` writes them), so that :func:`fan_key` finds that fan again;
+    a one-line :class:`ModelError` if they are malformed."""
+    import dataclasses
+
+    from tropdeg.tropical.start import parse_parametrization
+    from tropdeg.tropical.symmetry import parse_symmetry
+
+    group = provenance.get("symmetry")
+    gens = group.get("generators", []) if isinstance(group, dict) else []
+    param = provenance.get("parametrization")
+    if isinstance(param, dict):
+        param = {k: param.get(k) for k in ("parameters", "coordinates")}
+    return dataclasses.replace(
+        model,
+        symmetry=parse_symmetry(gens, model.variables),
+        parametrization=None if param is None else parse_parametrization(param, model.variables),
+    )
+
+
 def _terms(model: Model) -> list[dict[tuple[int, ...], Any]]:
     from tropdeg.backends import polytext
 
@@ -146,7 +167,7 @@ class Progress:
 
     def describe(self) -> str:
         what = "orbits of maximal cones" if self.orbits else "maximal cones"
-        return f"{self.facets} {what} found so far"
+        return f"{what} found so far: {self.facets}"
 
 
 def traverse(
