@@ -8,6 +8,10 @@ basis over Z/p): the same prime and seed give the same template.  Usage:
     python scripts/build_solvers.py               # all
     python scripts/build_solvers.py fEl fEf       # some
     python scripts/build_solvers.py --budget 300  # seconds of greedy row removal per action
+    python scripts/build_solvers.py El --actions 1,8   # only these action variables
+
+The shipped templates were built with the defaults, except Fl1l2 and El (see
+docs/solvers.md for the commands and their times).
 """
 
 from __future__ import annotations
@@ -26,6 +30,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--prime", type=int, default=PRIME)
     ap.add_argument("--budget", type=float, default=300.0)
+    ap.add_argument(
+        "--actions", default=None, help="action variables to try, 1-based (default: all)"
+    )
     args = ap.parse_args(argv)
     names = args.names or [s.name for s in BUILTIN]
     for name in names:
@@ -37,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
             p=args.prime,
             seed=args.seed,
             budget=args.budget,
+            actions=None if args.actions is None else [int(a) - 1 for a in args.actions.split(",")],
             log=lambda msg: print(msg, flush=True),
         )
         tpl.write(template_path(name))

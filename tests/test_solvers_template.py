@@ -38,8 +38,10 @@ def test_sizes_against_the_published_ones() -> None:
     assert shape["fEf"][0] <= 31 and shape["fEf"][1] <= 50
     assert shape["Efl"][0] <= 51 and shape["Efl"][1] <= 70
     for n in NAMES:
-        s = builtin_solver(n).template.shape
-        assert s[1] - s[0] == len(builtin_solver(n).template.basis)
+        tpl = builtin_solver(n).template
+        rank_e = tpl.e_rank if tpl.e_rank >= 0 else len(tpl.excessive)
+        assert tpl.shape[0] == rank_e + len(tpl.reducible)  # invertible leading block
+        assert tpl.shape[1] == len(tpl.excessive) + len(tpl.reducible) + len(tpl.basis)
 
 
 @pytest.mark.parametrize("name", NAMES)

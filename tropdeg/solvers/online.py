@@ -98,6 +98,8 @@ class Template:
     basis: tuple[Mono, ...]
     provenance: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
     checksum: str = ""
+    e_rank: int = -1
+    """rank of the E block if below len(excessive) (then E is eliminated by an SVD), else −1."""
 
     @classmethod
     def from_generator(
@@ -111,6 +113,7 @@ class Template:
             reducible=tuple(tuple(m) for m in res["reducible"]),
             basis=tuple(tuple(m) for m in res["basis"]),
             provenance=dict(provenance),
+            e_rank=int(res.get("e_rank", -1)),
         )
 
     # ---- sizes ----------------------------------------------------------------------------
@@ -128,7 +131,7 @@ class Template:
     # ---- serialisation --------------------------------------------------------------------
 
     def payload(self) -> dict[str, Any]:
-        return {
+        out = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "problem": _problem_to_json(self.problem),
@@ -139,6 +142,9 @@ class Template:
             "basis": [list(m) for m in self.basis],
             "provenance": self.provenance,
         }
+        if self.e_rank >= 0:
+            out["e_rank"] = self.e_rank
+        return out
 
     @staticmethod
     def _digest(payload: dict[str, Any]) -> str:
@@ -184,6 +190,7 @@ class Template:
                 basis=tuple(tuple(int(x) for x in m) for m in payload["basis"]),
                 provenance=dict(payload.get("provenance", {})),
                 checksum=digest,
+                e_rank=int(payload.get("e_rank", -1)),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise SolverError(f"{where} is malformed ({type(exc).__name__}: {exc})") from None
@@ -288,12 +295,19 @@ class Template:
         coefs = np.concatenate(self.expander.expand(kernel), axis=1)
         pos, src = self._fill
         dtype = np.result_type(kernel.dtype, np.float64)
-        t = np.zeros((batch, s * (s + nb)), dtype=dtype)
+        width = self.shape[1]
+        t = np.zeros((batch, s * width), dtype=dtype)
         t[:, pos] = coefs[:, src]
-        t = t.reshape(batch, s, s + nb)
+        t = t.reshape(batch, s, width)
         failed = np.zeros(batch, dtype=bool)
         nr = len(self.reducible)
-        if method == "qr":
+        if self.e_rank >= 0:
+            # E has dependent columns: its left null space (|R| columns) from an SVD
+            ne = len(self.excessive)
+            u, _, _ = np.linalg.svd(t[:, :, :ne], full_matrices=True)
+            w = np.swapaxes(u[:, :, self.e_rank :], 1, 2).conj() @ t[:, :, ne:]
+            lead, rhs = w[:, :, :nr], w[:, :, nr:]
+        elif method == "qr":
             # eliminate E by an orthogonal projection, then solve the R block (|R| × |R|)
             q, _ = np.linalg.qr(t[:, :, : s - nr], mode="complete")
             w = np.swapaxes(q[:, :, s - nr :], 1, 2).conj() @ t[:, :, s - nr :]

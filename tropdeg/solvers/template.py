@@ -407,15 +407,21 @@ def _independent_rows(
 
 def _template_from_rows(
     mac: _Macaulay, keep: np.ndarray
-) -> tuple[list[tuple[int, Mono]], list[Mono]]:
-    """The kept rows and the kept columns E' | R | B (E' independent E columns)."""
+) -> tuple[list[tuple[int, Mono]], list[Mono], int]:
+    """The kept rows, every E column they use, and the rank of that E block.
+
+    The independent E columns (pivots) come first.  Where the rank is below the number of E
+    columns (a template the greedy removal could not make minimal), the online solver
+    eliminates E by an SVD instead of an arbitrary choice of columns.
+    """
     a = mac.matrix[keep]
     ce = a[:, : mac.n_e]
     used = np.flatnonzero(np.any(ce != 0, axis=0))
     pivots = _rref_pivots(ce[:, used], mac.p)
-    e_cols = [mac.columns[int(used[j])] for j in pivots]
+    rest = [j for j in range(len(used)) if j not in set(pivots)]
+    e_cols = [mac.columns[int(used[j])] for j in [*pivots, *rest]]
     rows = [mac.rows[int(r)] for r in np.flatnonzero(keep)]
-    return rows, e_cols
+    return rows, e_cols, len(pivots)
 
 
 def _build_for_action(
@@ -468,16 +474,19 @@ def _build_for_action(
             keep = np.ones(len(rows), dtype=bool)
         keep = _greedy(mac, keep, order, deadline)
         keep = _independent_rows(mac, keep)
-        kept_rows, e_cols = _template_from_rows(mac, keep)
+        kept_rows, e_cols, e_rank = _template_from_rows(mac, keep)
         s = len(kept_rows)
-        if s != len(e_cols) + len(reducible):
-            log(f"  action γ{action + 1}: rows {s} != E {len(e_cols)} + R {len(reducible)}")
+        if s != e_rank + len(reducible):
+            log(f"  action γ{action + 1}: rows {s} != rank E {e_rank} + R {len(reducible)}")
             return None
+        if e_rank == len(e_cols):
+            e_rank = -1  # square: LU on [E R]
         return {
             "action": action,
             "degree": d,
             "rows": kept_rows,
             "excessive": e_cols,
+            "e_rank": e_rank,
             "reducible": reducible,
             "basis": basis,
             "expanded_shape": [len(rows), len(mac.columns)],
