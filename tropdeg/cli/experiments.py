@@ -76,8 +76,8 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     q.add_argument(
         "--aim",
         default="centre",
-        help="where the cameras point: centre (default; both optical axes through the "
-        "scene's centre) or cube (each through a random point of the scene)",
+        help="where the cameras point: centre (default; the optical axes through the "
+        "scene's centre) or cube (through random points of the scene)",
     )
     q.add_argument(
         "--refine",

@@ -23,7 +23,8 @@ Scenarios (``SCENARIOS``):
     orientation R (uniform on SO(3)); the left camera's centre is at distance D ~ U[20, 40]
     behind the origin along the common optical axis, the right camera's is translated
     from it by a baseline perpendicular to the axis, of length uniform in [1, 10] and of a
-    direction uniform in that plane; then each projection matrix P = [R | −RC] is
+    direction uniform in that plane (with ``aim="cube"`` both are then moved so that the left
+    axis passes through a random point of the cube); then each projection matrix P = [R | −RC] is
     right-multiplied by diag(Q, 1) with Q an independent rotation by exactly 0.01° about an
     axis uniform on the sphere (this tilts the axis and moves the centre, as in the paper).
     f and λ as above; no noise.  The minimal sample is the first 7 of the 100 points.
@@ -201,7 +202,9 @@ def generate(
         aim: where the cameras of ``noise-free`` and ``noise`` point: ``"centre"`` (both
             optical axes through the origin, so they meet) or ``"cube"`` (each through its
             own point uniform in [−10, 10]³, drawn after the rolls; the scene, the cameras'
-            centres, f and λ are those of ``"centre"``).  Ignored for ``sideways``.
+            centres, f and λ are those of ``"centre"``).  For ``sideways``, ``"cube"``
+            moves both cameras so that the left optical axis passes through a point uniform
+            in the cube instead of the origin (drawn after the rotation noise).
 
     Raises:
         SceneError: an unknown scenario, a negative count, fewer than 1 point, a negative σ,
@@ -237,6 +240,10 @@ def generate(
         angle = np.deg2rad(ROTATION_NOISE_DEG)
         q_left = _axis_angle(_unit(rng, (b,)), angle)
         q_right = _axis_angle(_unit(rng, (b,)), angle)
+        if aim == "cube":  # the common axis through a random point of the cube
+            shift = rng.uniform(-CUBE, CUBE, size=(b, 3))
+            c_left = c_left + shift
+            c_right = c_right + shift
         # P·diag(Q, 1) = [R Q | −R C] = [R' | −R' C'] with R' = R Q, C' = Qᵀ C.
         r_left = rot @ q_left
         r_right = rot @ q_right
