@@ -35,7 +35,7 @@ def main() -> int:
     parser.add_argument("--chunk-size", type=int, default=None)
     parser.add_argument("--certify", action="store_true", help="exact counts with msolve")
     parser.add_argument("--refine", type=int, default=0)
-    parser.add_argument("--aim", default="centre", help="centre or cube (see docs)")
+    parser.add_argument("--aim", default="cube", help="cube (default) or centre (see docs)")
     parser.add_argument("--workers", type=int, default=None, help="default: the CPU count")
     parser.add_argument("--scheduler", default=None, help="a Dask scheduler address")
     parser.add_argument("--out", type=Path, default=None, help="the results file")
@@ -55,7 +55,7 @@ def main() -> int:
         refine=args.refine,
         aim=args.aim,
     )
-    aim = "" if args.aim == "centre" else f"-aim-{args.aim}"
+    aim = "" if args.aim == "cube" else f"-aim-{args.aim}"
     name = f"{args.scenario}{aim}{'-certified' if args.certify else ''}"
     out = args.out or RESULTS / f"{name}.parquet"
     out.parent.mkdir(parents=True, exist_ok=True)

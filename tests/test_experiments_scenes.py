@@ -59,7 +59,7 @@ def test_formula_27_recovers_f() -> None:
 
 
 def test_cameras_look_at_the_centre() -> None:
-    s = generate("noise-free", 500, seed=4)
+    s = generate("noise-free", 500, seed=4, aim="centre")
     # Points within √300 of the centre, cameras at ≥ 20: every point in front of both.
     left = s.pairs[:, :, 0] / s.f[:, None, None]
     assert np.all(np.abs(left) < np.tan(np.arcsin(np.sqrt(300) / 20)) + 1e-9)
@@ -103,8 +103,8 @@ def test_bad_sigma() -> None:
 
 
 def test_aim_cube_changes_only_the_orientations() -> None:
-    a = generate("noise-free", 300, seed=6)
-    b = generate("noise-free", 300, seed=6, aim="cube")
+    a = generate("noise-free", 300, seed=6, aim="centre")
+    b = generate("noise-free", 300, seed=6)
     np.testing.assert_array_equal(a.points, b.points)
     np.testing.assert_array_equal(a.f, b.f)
     np.testing.assert_array_equal(a.lam, b.lam)

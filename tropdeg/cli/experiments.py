@@ -75,9 +75,9 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     )
     q.add_argument(
         "--aim",
-        default="centre",
-        help="where the cameras point: centre (default; the optical axes through the "
-        "scene's centre) or cube (through random points of the scene)",
+        default="cube",
+        help="where the cameras point: cube (default; the optical axes through random "
+        "points of the scene) or centre (through the scene's centre, so that they meet)",
     )
     q.add_argument(
         "--refine",

@@ -318,7 +318,7 @@ def table_text(doc: dict[str, Any], what: str, label: str = "tropdeg %") -> str:
     number = TABLE_NUMBERS.get((scenario, what))
     head = f"Table {number}" if number else "Table"
     tv = tv_distance(ours, paper) if paper else None
-    aim = ", cameras aimed at random points" if doc.get("aim") == "cube" else ""
+    aim = ", cameras aimed at the centre" if doc.get("aim") == "centre" else ""
     lines = [
         f"{head} ({scenario}{aim}, {name}; {label.split()[0]} on {doc['runs']:,} scenes)"
         + (f": TV distance {tv:.4f}" if tv is not None else "")

@@ -83,7 +83,7 @@ class Experiment:
     certify: bool = False
     msolve_timeout: float = 120.0
     refine: int = 0
-    aim: str = "centre"
+    aim: str = "cube"
     grid_bits: int = 12
 
     def __post_init__(self) -> None:
@@ -124,8 +124,9 @@ class Experiment:
         return start, min(start + self.chunk_size, self.runs)
 
     def manifest(self) -> dict[str, Any]:
-        """What the results file records.  ``aim`` came after the first files were written;
-        it is recorded only when it is not the default, so those files still match;
+        """What the results file records.  ``aim`` came after the first files were written,
+        whose cameras aim at the centre: it is recorded unless it is ``"centre"``, so those
+        files still match (:func:`experiment_of` reads a missing aim as ``"centre"``);
         ``grid_bits`` only for a certified run."""
         fields = asdict(self)
         if fields["aim"] == "centre":
@@ -596,8 +597,10 @@ def experiment_of(manifest: dict[str, Any]) -> Experiment:
     """The :class:`Experiment` a manifest records (ExperimentError if it is not one)."""
     if manifest.get("format") != FORMAT or manifest.get("version") != FORMAT_VERSION:
         raise ExperimentError("not a tropdeg real-roots results file of a known version")
+    fields = dict(manifest.get("experiment") or {})
+    fields.setdefault("aim", "centre")  # files written before aim existed
     try:
-        return Experiment(**manifest["experiment"])
+        return Experiment(**fields)
     except TypeError as exc:
         raise ExperimentError(f"a results file with a malformed manifest: {exc}") from None
 

@@ -13,7 +13,8 @@ Scenarios (``SCENARIOS``):
 ``noise-free``
     7 points uniform in [−10, 10]³; each camera at a distance uniform in [20, 40] from the
     origin (the scene's centre), in a direction uniform on the sphere, its optical axis
-    through the origin and a roll about that axis uniform in [0, 2π); f uniform in
+    through its own point uniform in the cube (``aim="cube"``, the default; ``"centre"``:
+    through the origin) and a roll about that axis uniform in [0, 2π); f uniform in
     [0.5, 2.5]; λ uniform in [−0.7, 0].
 ``noise``
     as ``noise-free``, then Gaussian noise of σ = 2 pixels (default) on both images'
@@ -21,13 +22,19 @@ Scenarios (``SCENARIOS``):
 ``sideways``
     close-to-sideways motion: 100 points uniform in [−10, 10]³; both cameras share one
     orientation R (uniform on SO(3)); the left camera's centre is at distance D ~ U[20, 40]
-    behind the origin along the common optical axis, the right camera's is translated
-    from it by a baseline perpendicular to the axis, of length uniform in [1, 10] and of a
-    direction uniform in that plane (with ``aim="cube"`` both are then moved so that the left
-    axis passes through a random point of the cube); then each projection matrix P = [R | −RC] is
+    behind a point along the common optical axis (a point uniform in the cube, or the
+    origin with ``aim="centre"``), the right camera's is translated from it by a baseline
+    perpendicular to the axis, of length uniform in [1, 10] and of a direction uniform in
+    that plane; then each projection matrix P = [R | −RC] is
     right-multiplied by diag(Q, 1) with Q an independent rotation by exactly 0.01° about an
     axis uniform on the sphere (this tilts the axis and moves the centre, as in the paper).
     f and λ as above; no noise.  The minimal sample is the first 7 of the 100 points.
+
+Aim: the paper's cameras "look at the scene"; ``"centre"`` makes both optical axes pass
+through the origin, so they meet (the principal points are in epipolar correspondence,
+E₃₃ = 0): the coplanar-axes configuration that is singular for focal lengths from F.  A
+random pose does not produce it, so the default aims each axis at its own random point of
+the cube.  Tables 6, 8, 9 and 10 are sensitive to this choice (``docs/experiments.md``).
 
 Pixel scale: image coordinates are in units of the right camera's focal length, and
 ``PIXELS_PER_UNIT`` = 500 pixels make one unit.  The projections of the cube through the
@@ -68,8 +75,8 @@ DEFAULT_SIGMA = {"noise-free": 0.0, "noise": 2.0, "sideways": 0.0}
 DEFAULT_POINTS = {"noise-free": 7, "noise": 7, "sideways": 100}
 """Points per scene per scenario."""
 
-AIMS: tuple[str, ...] = ("centre", "cube")
-"""Where the cameras point (see :func:`generate`); ``"centre"`` is the default."""
+AIMS: tuple[str, ...] = ("cube", "centre")
+"""Where the cameras point (see :func:`generate`); ``"cube"`` is the default."""
 
 CUBE = 10.0
 DISTANCE = (20.0, 40.0)
@@ -189,7 +196,7 @@ def generate(
     seed: int | np.random.SeedSequence,
     n_points: int | None = None,
     sigma: float | None = None,
-    aim: str = "centre",
+    aim: str = "cube",
 ) -> Scenes:
     """``n_scenes`` scenes of ``scenario`` drawn from ``seed``; see the module docstring.
 
@@ -199,10 +206,10 @@ def generate(
         seed: an int ≥ 0 or a ``numpy.random.SeedSequence``.
         n_points: points per scene (default 7, or 100 for ``sideways``).
         sigma: image noise in pixels (default 2 for ``noise``, else 0).
-        aim: where the cameras of ``noise-free`` and ``noise`` point: ``"centre"`` (both
-            optical axes through the origin, so they meet) or ``"cube"`` (each through its
-            own point uniform in [−10, 10]³, drawn after the rolls; the scene, the cameras'
-            centres, f and λ are those of ``"centre"``).  For ``sideways``, ``"cube"``
+        aim: where the cameras of ``noise-free`` and ``noise`` point: ``"cube"`` (each
+            optical axis through its own point uniform in [−10, 10]³, drawn after the rolls;
+            the scene, the cameras' centres, f and λ are those of ``"centre"``) or
+            ``"centre"`` (both axes through the origin, so they meet).  For ``sideways``, ``"cube"``
             moves both cameras so that the left optical axis passes through a point uniform
             in the cube instead of the origin (drawn after the rotation noise).
 
