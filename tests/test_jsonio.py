@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import stat
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
 import pytest
 
 from tropdeg import jsonio
@@ -53,3 +60,121 @@ def test_outputs_need_an_existing_folder_and_a_file_name(tmp_path):
     jsonio.write_output(tmp_path / "x.json", "{}\n", "certificate")
     assert (tmp_path / "x.json").read_text() == "{}\n"
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
+
+
+# --------------------------------------------------------------------------- issue 11, item 2
+# An output path never has what it points at replaced: devices and FIFOs are written in place,
+# links are followed, an existing file keeps its mode, and a failed write is an error.
+
+
+DEVICES = {"full": (1, 7), "null": (1, 3), "zero": (1, 5)}
+
+
+@pytest.fixture
+def device(tmp_path):
+    """A private copy of /dev/<name> (mknod, as root), else the real one.
+
+    As root, a regression would replace the real /dev/full by a regular file for the whole
+    machine (the code before issue 11 did exactly that); a copy in tmp_path keeps it private.
+    Without root the code cannot replace /dev/<name>, so the real one is safe to use.
+    """
+
+    def make(name: str) -> Path:
+        if os.geteuid() != 0:
+            return Path("/dev") / name
+        path = tmp_path / f"dev-{name}"
+        try:
+            os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(*DEVICES[name]))
+        except OSError:
+            pytest.skip("cannot make a device node here")
+        return path
+
+    return make
+
+
+def test_a_full_device_is_an_error_not_a_success(device, capsys):
+    from tropdeg.cli import main
+
+    full = device("full")
+    with pytest.raises(OutputError, match="No space left on device"):
+        jsonio.write_output(full, "{}\n", "certificate")
+    assert stat.S_ISCHR(os.stat(full).st_mode)
+    argv = ["config", "radial", "--left", "1", "--right", "1", "--out", str(full)]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert "wrote" not in captured.out and captured.err.count("\n") == 1
+
+
+@pytest.mark.parametrize("name", ["null", "zero"])
+def test_a_device_stays_a_device(device, name):
+    path = device(name)
+    before = os.stat(path)
+    jsonio.write_output(path, "{}\n" * 10_000, "certificate")
+    after = os.stat(path)
+    assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+    assert stat.S_IMODE(after.st_mode) == stat.S_IMODE(before.st_mode)
+
+
+def test_a_fifo_is_written_in_place(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got: list[str] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()))
+    reader.start()
+    jsonio.write_output(fifo, '{"a": 1}\n', "certificate")
+    reader.join(10)
+    assert got == ['{"a": 1}\n'] and stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]  # no temporary file
+
+
+@pytest.mark.parametrize("relative", [True, False])
+def test_a_symlink_is_followed_and_stays_a_link(tmp_path, relative):
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "cert.json"
+    target.write_text("old\n")
+    target.chmod(0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(Path("real/cert.json") if relative else target)
+    jsonio.write_output(link, "new\n", "certificate")
+    assert link.is_symlink() and target.read_text() == "new\n"
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640
+    dangling = tmp_path / "dangling.json"
+    dangling.symlink_to(tmp_path / "real" / "fresh.json")
+    jsonio.write_output(dangling, "x\n", "certificate")
+    assert dangling.is_symlink() and (tmp_path / "real" / "fresh.json").read_text() == "x\n"
+    nowhere = tmp_path / "nowhere.json"
+    nowhere.symlink_to(tmp_path / "no" / "such" / "x.json")
+    with pytest.raises(OutputError, match="folder does not exist"):
+        jsonio.write_output(nowhere, "x\n", "certificate")
+
+
+@pytest.mark.parametrize("mode", [0o600, 0o640, 0o755, 0o444])
+def test_an_existing_file_keeps_its_mode(tmp_path, mode):
+    path = tmp_path / "out.json"
+    path.write_text("old")
+    path.chmod(mode)
+    jsonio.write_output(path, "new", "model file")
+    assert path.read_text() == "new" and stat.S_IMODE(path.stat().st_mode) == mode
+    fresh = tmp_path / "fresh.json"
+    jsonio.write_output(fresh, "x", "model file")
+    assert stat.S_IMODE(fresh.stat().st_mode) == 0o644
+
+
+def test_a_folder_behind_a_link_is_refused(tmp_path):
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "dir")
+    with pytest.raises(OutputError, match="is a folder"):
+        jsonio.write_output(tmp_path / "link", "x", "certificate")
+
+
+def test_stdout_on_a_full_device_is_a_one_line_error():
+    for argv in (["fan", "--model", "E"], ["config", "radial", "--left", "1", "--right", "1"]):
+        with open("/dev/full", "w") as full:
+            done = subprocess.run(
+                [sys.executable, "-m", "tropdeg", *argv],
+                stdout=full,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.count("\n") == 1 and "standard output" in done.stderr
