@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -113,3 +114,168 @@ def test_corrupted_user_cache_is_reported_not_recomputed(tmp_path, user_cache, c
         tropical_variety(str(path))
     assert main(["fan", "--ideal", str(path)]) == 2
     assert "delete it" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- issue 11
+# A cached fan serves only its own ideal; a read-only cache is found before gfan runs; models
+# that miss the torus, are reducible or are not radical are refused with one line; a declared
+# dim or degree is checked.
+
+OTHER_CONIC = {"name": "other", "variables": ["x", "y", "z"], "equations": ["x*y - z^2"]}
+
+
+def _forge(src, dst, new_hash):
+    """Copy a cache file to ``dst`` with its recorded hash changed and the checksum redone."""
+    import gzip
+
+    from tropdeg.tropical import cache
+
+    first, _, payload = gzip.decompress(src.read_bytes()).partition(b"\n")
+    header = json.loads(first)
+    header["provenance"]["ideal_hash"] = new_hash
+    header["sha256"] = cache.checksum(header, payload)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    dst.write_bytes(gzip.compress(cache.canonical_json(header) + b"\n" + payload))
+
+
+@pytest.mark.gfan
+def test_a_fan_copied_under_another_models_hash_is_refused(tmp_path, user_cache, capsys):
+    from tropdeg.models.model import load_model
+    from tropdeg.tropical import cache
+
+    conic, other = _write(tmp_path, "a.json", CONIC), _write(tmp_path, "b.json", OTHER_CONIC)
+    tropical_variety(str(conic))
+    (src,) = (user_cache / "fans").iterdir()
+    target = cache.user_fan_path(load_model(other).ideal_hash())
+    # a plain copy: the recorded hash is the conic's
+    target.write_bytes(src.read_bytes())
+    with pytest.raises(CacheError, match="made for another ideal"):
+        tropical_variety(str(other))
+    with pytest.raises(CacheError, match="made for another ideal"):
+        describe(str(other))
+    for argv in (["degree", "--model", str(other)], ["fan", "--ideal", str(other)]):
+        assert main(argv) == 2
+        assert capsys.readouterr().err.count("\n") == 1
+    # a consistent forgery: hash and checksum rewritten; the fan is not trop(other)
+    _forge(src, target, load_model(other).ideal_hash())
+    with pytest.raises(CacheError, match="not the tropical variety"):
+        tropical_variety(str(other))
+
+
+@pytest.mark.gfan
+def test_a_fan_with_other_variables_is_refused(tmp_path, user_cache):
+    from tropdeg.models.model import load_model
+    from tropdeg.tropical import cache
+
+    renamed = {**CONIC, "variables": ["u", "v", "w"], "equations": ["u^2 + v^2 - w^2"]}
+    conic, other = _write(tmp_path, "a.json", CONIC), _write(tmp_path, "b.json", renamed)
+    tropical_variety(str(conic))
+    (src,) = (user_cache / "fans").iterdir()
+    other_hash = load_model(other).ideal_hash()
+    _forge(src, cache.user_fan_path(other_hash), other_hash)
+    with pytest.raises(CacheError, match="other variables"):
+        tropical_variety(str(other))
+
+
+@pytest.mark.parametrize("where", ["proc", "file", "readonly"])
+def test_an_unwritable_cache_is_found_before_gfan_runs(tmp_path, monkeypatch, capsys, where):
+    """Issue 11, item 9: an 'internal error' after gfan had finished, the fan lost."""
+    if where == "proc":
+        cache_dir = "/proc/tropdeg-cache"
+    elif where == "file":
+        (tmp_path / "plain").write_text("")
+        cache_dir = str(tmp_path / "plain" / "cache")
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes to read-only folders")
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        cache_dir = str(ro / "cache")
+    monkeypatch.setenv("TROPDEG_CACHE_DIR", cache_dir)
+
+    def no_gfan(*args, **kwargs):
+        raise AssertionError("gfan ran before the cache folder was checked")
+
+    monkeypatch.setattr(gfan, "run", no_gfan)
+    monkeypatch.setattr(gfan, "run_timed", no_gfan)
+    for data in (CONIC, CUBIC):
+        path = _write(tmp_path, "m.json", data)
+        with pytest.raises(CacheError, match="cannot write to the cache folder"):
+            tropical_variety(str(path))
+        assert main(["fan", "--ideal", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "TROPDEG_CACHE_DIR" in err and "internal" not in err
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize(
+    "variables, equations",
+    [
+        (["x", "y", "z"], ["x"]),  # gfan: "Polyhedral fan is empty"
+        (["x", "y", "z"], ["x*y", "x*z"]),  # a monomial generator
+        (["x", "y", "z"], ["x^2 - y*z", "x*y"]),  # gfan: "Base case." and an assertion
+        (["x", "y", "z", "w"], ["x*z - y^2", "x*y", "y*w - z^2"]),
+    ],
+)
+def test_a_variety_that_misses_the_torus_is_a_clear_error(
+    tmp_path, user_cache, capsys, variables, equations
+):
+    path = _write(tmp_path, "m.json", {"name": "m", "variables": variables, "equations": equations})
+    with pytest.raises(ModelError, match="does not meet the torus"):
+        tropical_variety(str(path))
+    assert main(["degree", "--model", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Assertion" not in err and "Base case" not in err
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize(
+    "equations, fragment",
+    [
+        (["x*z - y*w", "x*w - y*z"], "degree 4 and dimension 1"),  # reducible: degree said 2
+        (["(x*z - y*w)^2", "x*w - y*z"], "degree 8 and dimension 1"),  # not radical
+        (["x*z - y*w", "x*w - y*z", "x^2 - y^2"], "Hilbert polynomial"),
+    ],
+)
+def test_reducible_and_non_radical_models_are_refused(
+    tmp_path, user_cache, capsys, equations, fragment
+):
+    """Issue 11, item 5: these gave degree 2 and 4 silently (the section count: 4 and 8)."""
+    data = {"name": "bad", "variables": ["x", "y", "z", "w"], "equations": equations}
+    path = _write(tmp_path, "m.json", data)
+    with pytest.raises(ModelError, match=fragment):
+        tropical_variety(str(path))
+    assert main(["degree", "--model", str(path)]) == 2
+    assert "Hilbert polynomial" in capsys.readouterr().err
+    assert not list((user_cache / "fans").iterdir())
+
+
+@pytest.mark.gfan
+def test_a_prime_model_passes_the_hilbert_check(tmp_path, user_cache):
+    variety = tropical_variety(str(_write(tmp_path, "cubic.json", CUBIC)))
+    assert variety.provenance["checks"]["hilbert"].startswith("degree 3 and dimension 1")
+    assert variety.provenance["checks"]["torus"].startswith("meets the torus")
+
+
+@pytest.mark.gfan
+@pytest.mark.parametrize(
+    "declared, fragment",
+    [
+        ({"dim": 2}, "declares dim 2"),
+        ({"dim": 0}, "declares dim 0"),
+        ({"degree": 4}, "declares degree 4"),
+    ],
+)
+def test_a_declared_dim_or_degree_is_checked(tmp_path, user_cache, capsys, declared, fragment):
+    """Issue 11, item 9: a declared dim was not checked, a declared degree only with --u."""
+    path = _write(tmp_path, "cubic.json", {**CUBIC, **declared})
+    with pytest.raises(ModelError, match=fragment):
+        tropical_variety(str(path))
+    assert main(["degree", "--model", str(path)]) == 2
+    errors = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("tropdeg:")]
+    assert len(errors) == 1 and fragment in errors[0]
+    # right declarations pass, from the cache as well as computed
+    good = _write(tmp_path, "good.json", {**CUBIC, "dim": 1, "degree": 3})
+    assert tropical_variety(str(good)).fan.dim == 2
+    assert tropical_variety(str(good)).fan.dim == 2
