@@ -178,3 +178,11 @@ def test_stdout_on_a_full_device_is_a_one_line_error():
             )
         assert done.returncode == 2, done.stderr
         assert done.stderr.count("\n") == 1 and "standard output" in done.stderr
+
+
+def test_a_huge_input_file_is_refused_before_it_is_read(tmp_path):
+    path = tmp_path / "huge.json"
+    with open(path, "wb") as fh:  # sparse: no disk is used
+        fh.truncate(jsonio.MAX_INPUT_BYTES + 1)
+    with pytest.raises(ConfigError, match="reads at most"):
+        jsonio.read_json(path, "configuration file", ConfigError)

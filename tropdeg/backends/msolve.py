@@ -171,7 +171,7 @@ def run(text: str, *, timeout: float | None = 60.0, precision: int = 64) -> tupl
     Single-threaded, fixed random seed (so a run is reproducible), ``precision`` bits for
     the isolating intervals.  A timeout kills msolve and raises ToolError.
     """
-    with tempfile.TemporaryDirectory(prefix="tropdeg-msolve-") as tmp:
+    with process.signals_as_exit(), tempfile.TemporaryDirectory(prefix="tropdeg-msolve-") as tmp:
         src = Path(tmp) / "system.ms"
         out = Path(tmp) / "roots.out"
         src.write_text(text, encoding="ascii")
