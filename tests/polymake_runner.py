@@ -34,6 +34,11 @@ a-tint's ``DEGREE`` computes it as a power of the divisor of min/max(x_0, ..., x
 (its cost grows with the number of cones of L, binomial(n, dim C)).  polymake 4.6's a-tint
 has no pushforward
 along a linear map, so callers build image fans themselves.
+
+Serialisation (the policy of :mod:`tropdeg.backends`): the script is built only from integers,
+each checked to be an ``int`` (rays, lineality, cells, weights), and from two keywords checked
+against fixed lists (``min``/``max``, ``intersect``/``divisor``); the script's file name is
+tropdeg's own.  No string from a user reaches polymake.
 """
 
 from __future__ import annotations

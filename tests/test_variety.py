@@ -279,3 +279,7 @@ def test_a_declared_dim_or_degree_is_checked(tmp_path, user_cache, capsys, decla
     good = _write(tmp_path, "good.json", {**CUBIC, "dim": 1, "degree": 3})
     assert tropical_variety(str(good)).fan.dim == 2
     assert tropical_variety(str(good)).fan.dim == 2
+    # the same ideal, its fan now cached, with a wrong declaration: refused from the cache too
+    wrong = _write(tmp_path, "wrong.json", {**CUBIC, **declared})
+    with pytest.raises(ModelError, match=fragment):
+        tropical_variety(str(wrong))

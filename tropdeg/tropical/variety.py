@@ -74,6 +74,10 @@ def tropical_variety(spec: str | Path | Model, progress: Progress | None = None)
     variety = _from_record(model, record)
     check_vanishing(model, variety.fan, str(path))
     model.check_declared(dim=variety.fan.dim - 1)
+    if model.degree is not None:  # a declared degree, also when the fan comes from the cache
+        from tropdeg.degree import degree_of_x
+
+        degree_of_x(variety)  # raises ModelError if trop(X) gives another
     return variety
 
 
