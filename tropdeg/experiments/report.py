@@ -213,7 +213,9 @@ def _float_summary(exp: dict[str, Any], cols: dict[str, np.ndarray]) -> dict[str
     n = int(cols["scene"].size)
     real = cols["n_real"][ok]
     sigma = exp.get("sigma")
+    # a certified run's data are rounded (0.12 px at 12 bits): no "noise-free" truth test
     noiseless = exp["scenario"] in ("noise-free", "sideways") and not sigma
+    noiseless = noiseless and not exp.get("certify")
     with np.errstate(invalid="ignore"):
         abs_lambda = cols["err_lambda"] * np.abs(cols["lam"])
         near = (cols["err_f"] <= NEAR) & (abs_lambda <= NEAR)
