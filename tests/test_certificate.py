@@ -171,7 +171,7 @@ def _rename(d, swaps):
     out["fan"]["coordinates"] = [table.get(c, c) for c in out["fan"]["coordinates"]]
     for row in out["rows"]:
         row["coordinate"] = table.get(row["coordinate"], row["coordinate"])
-        row["name"] = re.sub(r"x\d\d", lambda m: table.get(m.group(0), m.group(0)), row["name"])
+        row["name"] = re.sub(r"\w+", lambda m: table.get(m.group(0), m.group(0)), row["name"])
     cfg = out["configuration"]
     if "sets" in cfg:
         cfg["sets"] = {table.get(k, k): v for k, v in cfg["sets"].items()}
@@ -278,3 +278,28 @@ def test_check_command_fails_on_a_forgery(f_u, tmp_path, capsys):
     assert main(["check", str(path)]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not the variables" in err
+
+
+@pytest.mark.gfan
+def test_a_user_models_certificate_needs_its_cached_fan(tmp_path, user_cache):
+    """A user model's certificate is checked against trop(X) in the user cache, or fails."""
+    model = tmp_path / "cubic.json"
+    model.write_text(
+        json.dumps(
+            {
+                "name": "twisted cubic",
+                "variables": ["a", "b", "c", "d"],
+                "equations": ["b^2 - a*c", "b*c - a*d", "c^2 - b*d"],
+            }
+        )
+    )
+    cert = tropdeg.degree(str(model), {"u": [0, 0, 1, 1]}).certificate()
+    verified = check(cert)
+    assert verified.fan.startswith(str(user_cache)) and verified.degree == cert["degree"]
+    renamed = _rename(cert, {"a": "d"})
+    with pytest.raises(CertificateError, match="not the variables"):
+        check(renamed)
+    for path in (user_cache / "fans").iterdir():
+        path.unlink()
+    with pytest.raises(CertificateError, match="no trop"):
+        check(cert)
