@@ -303,3 +303,21 @@ def test_a_user_models_certificate_needs_its_cached_fan(tmp_path, user_cache):
         path.unlink()
     with pytest.raises(CertificateError, match="no trop"):
         check(cert)
+
+
+@pytest.mark.parametrize(
+    "document",
+    [
+        {"format": "tropdeg-certificate", "fan": {}},
+        {"format": "tropdeg-certificate", "fan": []},
+        {"format": "tropdeg-certificate", "fan": {"model": "E", "ideal_hash": 3}},
+        {"format": "tropdeg-certificate"},
+        [1, 2],
+    ],
+)
+def test_malformed_certificates_are_one_line_errors(tmp_path, capsys, document):
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(document))
+    assert main(["check", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error" not in err

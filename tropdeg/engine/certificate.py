@@ -237,7 +237,10 @@ def reference(data: Any) -> Reference:
 
 def cached_fan(data: Any) -> tuple[Fan, str]:
     """trop(X) for the certificate's model and where it was read (:func:`reference`)."""
-    ref = reference(data)
+    try:
+        ref = reference(data)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise CertificateError(f"malformed certificate ({exc.__class__.__name__}: {exc})") from None
     return ref.fan, ref.source
 
 
