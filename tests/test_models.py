@@ -93,7 +93,10 @@ def test_user_file_accepts_rationals_and_double_star(tmp_path):
         ({"name": "m", "variables": ["x", "y"], "equations": ["x^2 - y"]}, "not homogeneous"),
         ({"name": "m", "variables": ["x", "x"], "equations": []}, "duplicate variable"),
         ({"name": "m", "variables": ["x", "y"], "equations": ["x/y"]}, "divides by a non-constant"),
-        ({"name": "m", "variables": ["x", "y"], "equations": ["x^(1/2)*y"]}, "not a nonnegative integer"),
+        (
+            {"name": "m", "variables": ["x", "y"], "equations": ["x^(1/2)*y"]},
+            "not a nonnegative integer",
+        ),
         ({"name": "m", "variables": ["x", "y"], "equations": ["x*(y"]}, "unclosed"),
         ({"name": "m", "variables": ["x", "y"], "equations": ["x; y"]}, "unsupported char"),
         ({"name": "m", "variables": ["x", "y"], "equations": ["0.5*x"]}, "float"),
