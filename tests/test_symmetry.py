@@ -12,6 +12,7 @@ from tropdeg.errors import ModelError, ToolError
 from tropdeg.tropical.symmetry import (
     SignedPermutation,
     canonical,
+    find_candidates,
     group_order,
     parse_symmetry,
     verify,
@@ -109,3 +110,28 @@ def test_gfan_reads_signs_in_our_convention():
     assert gfan.polymake_int(run.output, "PURE") == 1
     with pytest.raises(ToolError):
         gfan.tropical_traverse(start.output, [list(g.images)], signs=[[1, -1, 1]])
+
+
+@pytest.mark.parametrize(
+    "name, order", [("grassmannian_2_5.json", 120), ("essential_user.json", 72)]
+)
+def test_find_recovers_the_symmetry_visible_in_the_equations(name, order):
+    data = _example(name)
+    variables = data["variables"]
+    terms = _terms(data["equations"], variables)
+    gens, found_order, truncated = find_candidates(terms, len(variables))
+    assert found_order == order and not truncated
+    assert verify(gens, terms, len(variables)).order == order  # exactly, as if declared
+    declared = parse_symmetry(data["symmetry"], variables)
+    assert group_order(declared) == order
+
+
+def test_find_in_a_model_file(tmp_path):
+    from tropdeg.models.model import load_model
+
+    data = dict(_example("grassmannian_2_5.json"), symmetry="find")
+    path = tmp_path / "g25.json"
+    path.write_text(json.dumps(data))
+    model = load_model(path)
+    assert group_order(model.symmetry) == 120
+    assert "found by tropdeg" in model.provenance["symmetry_source"]

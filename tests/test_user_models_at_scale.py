@@ -84,7 +84,10 @@ def test_the_cli_names_the_group_and_the_start(tmp_path, user_cache, capsys):
     path = _write(tmp_path, "g25.json", _g25_parametrized())
     assert main(["fan", "--ideal", str(path)]) == 0
     captured = capsys.readouterr()
-    assert "symmetry     a group of order 120 (2 generators from the model file)" in captured.out
+    assert (
+        "symmetry     a group of order 120 (2 generators, declared in the model file)"
+        in captured.out
+    )
     assert "start        parametrisation" in captured.out
     assert "a group of order 120 fixes the ideal" in captured.err
 

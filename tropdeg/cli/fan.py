@@ -65,7 +65,8 @@ def cmd_fan(args: argparse.Namespace) -> int:
     if isinstance(group, dict) and group.get("generators"):
         lines.append(
             f"  symmetry     a group of order {group.get('order')} "
-            f"({len(group['generators'])} generators from the model file), "
+            f"({len(group['generators'])} generators, "
+            f"{group.get('source', 'declared in the model file')}), "
             f"{group.get('verified', '')}"
         )
     start = prov.get("start")

@@ -344,11 +344,16 @@ def _model_from_dict(data: Any, where: str) -> Model:
             import dataclasses
 
             from tropdeg.tropical.start import parse_parametrization
-            from tropdeg.tropical.symmetry import parse_symmetry
+            from tropdeg.tropical.symmetry import from_model_file
 
+            symmetry, source = from_model_file(
+                data.get("symmetry", []), model.variables, model.equations
+            )
+            if symmetry:
+                model.provenance["symmetry_source"] = source  # which group, for the output
             model = dataclasses.replace(
                 model,
-                symmetry=parse_symmetry(data.get("symmetry", []), model.variables),
+                symmetry=symmetry,
                 parametrization=(
                     None
                     if data.get("parametrization") is None

@@ -17,6 +17,15 @@ it.  Since g is an invertible linear substitution, g(I) ⊆ I implies g(I) = I (
 functions agree).  A false symmetry is refused with a one-line :class:`ModelError` before gfan
 runs.  gfan checks the same again (``_tropicaltraverse`` aborts on a generator that does not
 fix the ideal).
+
+``"symmetry": "find"`` asks tropdeg to look for the group itself (:func:`find_candidates`):
+permutations of the variables that map the set of supports of the equations onto itself, each
+with the signs (solved over GF(2)) that make it map every equation to a multiple of an
+equation.  Such a permutation fixes the ideal; the group found is verified like a declared one,
+and the output says which group was used.  It finds the symmetries visible in the equations
+as written (E's group of order 72, S_n for the Plücker relations of G(2, n)); for G(3,6) with
+a basis of its 35 relations only a subgroup of order 240 of S_6: declare the group when it
+mixes the equations linearly.
 """
 
 from __future__ import annotations
@@ -31,9 +40,12 @@ from typing import Any
 from tropdeg.errors import ModelError
 
 __all__ = [
+    "FIND",
     "SignedPermutation",
     "Verified",
     "canonical",
+    "find_candidates",
+    "from_model_file",
     "group_order",
     "parse_symmetry",
     "symmetry_hash",
@@ -244,3 +256,187 @@ def verify(generators: Sequence[SignedPermutation], polys: Sequence[Terms], n: i
         f"{len(basis.exprs)} polynomials (sympy)"
     )
     return Verified(tuple(generators), group_order(generators), method, time.monotonic() - start)
+
+
+# --------------------------------------------------------------------------- candidates
+
+MAX_CANDIDATES = 5_000
+"""The most permutations :func:`find_candidates` enumerates before it stops."""
+
+
+def _profile(v: int, supports: Sequence[frozenset[tuple[int, ...]]]) -> tuple[Any, ...]:
+    """An invariant of variable v under permutations that preserve the supports."""
+    return tuple(sorted(tuple(sorted(m[v] for m in s)) for s in supports))
+
+
+def _signs(
+    perm: Sequence[int], polys: Sequence[Terms], by_support: dict[frozenset[Any], list[int]]
+) -> SignedPermutation | None:
+    """Signs that make ``perm`` map every f_j to a multiple of a generator f_k, or None.
+
+    With g(f_j) = lambda * f_k the conditions on t (s_i = (-1)^t_i) are linear over GF(2):
+    for monomials m, m0 of f_j, sum_i (m_i - m0_i) t_i = [r(m) / r(m0) = -1], where
+    r(m) = c_k(perm m) / c_j(m); a ratio other than +-1 has no solution.
+    """
+    n = len(perm)
+    rows: list[int] = []  # bit masks: bits 0..n-1 the coefficients, bit n the right side
+
+    def image(m: tuple[int, ...]) -> tuple[int, ...]:
+        e = [0] * n
+        for i, k in enumerate(m):
+            e[perm[i]] += k
+        return tuple(e)
+
+    for f in polys:
+        target = frozenset(image(m) for m in f)
+        ks = by_support.get(target, [])
+        if not ks:
+            return None
+        g = polys[ks[0]]  # generators with the same support: the first one
+        items = list(f.items())
+        m0, c0 = items[0]
+        r0 = Fraction(g[image(m0)]) / Fraction(c0)
+        for m, c in items[1:]:
+            ratio = (Fraction(g[image(m)]) / Fraction(c)) / r0
+            if ratio not in (1, -1):
+                return None
+            mask = sum(1 << i for i in range(n) if (m[i] - m0[i]) % 2)
+            rows.append(mask | ((1 << n) if ratio == -1 else 0))
+    # Gaussian elimination over GF(2)
+    pivots: dict[int, int] = {}
+    for row in rows:
+        for bit, prow in pivots.items():
+            if row >> bit & 1:
+                row ^= prow
+        low = row & ((1 << n) - 1)
+        if not low:
+            if row:
+                return None  # 0 = 1
+            continue
+        bit = low.bit_length() - 1
+        for b, prow in list(pivots.items()):
+            if prow >> bit & 1:
+                pivots[b] = prow ^ row
+        pivots[bit] = row
+    t = [0] * n
+    for bit, prow in pivots.items():
+        t[bit] = prow >> n & 1  # free variables 0
+    return SignedPermutation(tuple(perm), tuple(-1 if x else 1 for x in t))
+
+
+def find_candidates(
+    polys: Sequence[Terms], n: int, *, limit: int = MAX_CANDIDATES
+) -> tuple[tuple[SignedPermutation, ...], int, bool]:
+    """Signed permutations that map each generator f_j to a multiple of a generator.
+
+    Searches the permutations of the variables that map the set of supports of the
+    generators onto itself (backtracking, variables of equal profile only), gives each the
+    signs that make it map every f_j to a multiple of some f_k (:func:`_signs`), and keeps
+    those.  Such a g maps the ideal into itself: a symmetry that is visible in the file as
+    written (E's, or the Plücker relations of G(2, n)); one that mixes generators linearly is
+    not found.  Returns (a small generating set, the order of the group it generates, whether
+    the search stopped at ``limit`` permutations).  The caller verifies the generators
+    exactly (:func:`verify`).
+    """
+    from sympy.combinatorics import Permutation, PermutationGroup
+
+    supports = [frozenset(p) for p in polys]
+    support_set = set(supports)
+    by_support: dict[frozenset[Any], list[int]] = {}
+    for k, s in enumerate(supports):
+        by_support.setdefault(s, []).append(k)
+    profiles = [_profile(v, supports) for v in range(n)]
+    # how two variables occur together: preserved by every permutation that preserves the
+    # supports, so each new assignment is checked against all earlier ones
+    pair = [
+        [
+            tuple(sorted(tuple(sorted((m[u], m[v]) for m in s if m[u] or m[v])) for s in supports))
+            for v in range(n)
+        ]
+        for u in range(n)
+    ]
+    used_vars = [sorted({i for m in s for i, k in enumerate(m) if k}) for s in supports]
+    ready: list[list[frozenset[tuple[int, ...]]]] = [[] for _ in range(n)]
+    for s, vs in zip(supports, used_vars, strict=True):
+        if vs:
+            ready[max(vs)].append(s)
+    found: list[SignedPermutation] = []
+    seen = 0
+    truncated = False
+    perm = [-1] * n
+    taken = [False] * n
+
+    def consistent(v: int) -> bool:
+        for s in ready[v]:
+            img = set()
+            for m in s:
+                e = [0] * n
+                for i, k in enumerate(m):
+                    if k:
+                        e[perm[i]] += k
+                img.add(tuple(e))
+            if frozenset(img) not in support_set:
+                return False
+        return True
+
+    def search(v: int) -> None:
+        nonlocal seen, truncated
+        if truncated:
+            return
+        if v == n:
+            seen += 1
+            if seen > limit:
+                truncated = True
+                return
+            if perm != list(range(n)):
+                g = _signs(perm, polys, by_support)
+                if g is not None:
+                    found.append(g)
+            return
+        for w in range(n):
+            if not taken[w] and profiles[w] == profiles[v]:
+                if any(pair[u][v] != pair[perm[u]][w] for u in range(v)):
+                    continue
+                perm[v], taken[w] = w, True
+                if consistent(v):
+                    search(v + 1)
+                perm[v], taken[w] = -1, False
+
+    search(0)
+    gens: list[SignedPermutation] = []
+    group: Any = None
+    for g in found:
+        p = Permutation(list(g.images))
+        if group is None or not group.contains(p):
+            gens.append(g)
+            group = PermutationGroup([Permutation(list(h.images)) for h in gens])
+    order = 1 if group is None else int(group.order())
+    return tuple(gens), order, truncated
+
+
+FIND = "find"
+"""The value of ``"symmetry"`` that asks tropdeg to look for the group itself."""
+
+
+def from_model_file(
+    data: Any, variables: Sequence[str], equations: Sequence[str]
+) -> tuple[tuple[SignedPermutation, ...], str]:
+    """The generators of a model file's ``"symmetry"`` and where they came from.
+
+    A list is parsed (:func:`parse_symmetry`); the string ``"find"`` runs
+    :func:`find_candidates` on the equations.  Either way the group is verified exactly later,
+    before gfan uses it.
+    """
+    if data != FIND:
+        return parse_symmetry(data, variables), "declared in the model file"
+    from tropdeg.backends import polytext
+
+    polys = [polytext.parse(eq, variables) for eq in equations]
+    gens, order, truncated = find_candidates(polys, len(variables))
+    note = (
+        f'found by tropdeg ("symmetry": "find"): signed permutations that map each equation to '
+        f"a multiple of an equation, a group of order {order}"
+    )
+    if truncated:
+        note += f" (the search stopped after {MAX_CANDIDATES} permutations)"
+    return gens, note

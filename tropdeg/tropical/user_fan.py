@@ -126,7 +126,8 @@ def check_inputs(model: Model, say: Say) -> Checked:
             f"  a group of order {verified.order} fixes the ideal (verified in "
             f"{verified.seconds:.1f} s); gfan traverses up to symmetry"
         )
-        prov["symmetry"] = verified.provenance(model.variables)
+        source = model.provenance.get("symmetry_source", "declared in the model file")
+        prov["symmetry"] = {**verified.provenance(model.variables), "source": source}
     param = getattr(model, "parametrization", None)
     if param is not None:
         point, _ = start.random_point(param, random.Random(0))
