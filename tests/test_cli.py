@@ -20,6 +20,13 @@ COMMANDS = [
     ["config", "radial"],
     ["config", "show"],
     ["ideal"],
+    ["solver"],
+    ["solver", "build"],
+    ["solver", "list"],
+    ["solve"],
+    ["experiment"],
+    ["experiment", "realroots"],
+    ["experiment", "report"],
 ]
 
 
@@ -34,7 +41,7 @@ def test_every_command_is_listed_and_tested_here():
     for name, sub in _subparsers(build_parser()):
         names.add((name,))
         names.update((name, inner) for inner, _ in _subparsers(sub))
-    assert names == {tuple(c) for c in COMMANDS} - {("config",)} | {("config",)}
+    assert names == {tuple(c) for c in COMMANDS}
 
 
 @pytest.mark.parametrize("command", COMMANDS, ids=" ".join)

@@ -32,9 +32,10 @@ EPILOG_CHECK = """examples:
   tropdeg degree --model E --u examples/table2.json --certificate cert.json
   tropdeg check cert.json
 
-The check cannot see whether a term is missing (the engine's completeness) and takes delta
-from the certificate.  Where a cached fan has the model's ideal hash, the cones and their
-multiplicities are compared with it; otherwise they are taken from the certificate.
+Every term is recomputed from the certificate's own data in exact arithmetic.  The cones are
+compared with trop(X) of the model (a built-in's shipped fan, or the user cache: run
+tropdeg fan --ideal MODEL.json first), the engine is rerun for each translate to check that
+no term is missing, and delta is recomputed.
 """
 
 
@@ -149,8 +150,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     from tropdeg.jsonio import read_json
 
     document = read_json(args.certificate, "certificate", CertificateError)
-    found = cached_fan(document)
-    verified = check(document, *found) if found else check(document)
+    verified = check(document, *cached_fan(document))
     data = {"certificate": str(args.certificate), "verified": True, **vars(verified)}
     params = verified.configuration.get("parameters", [])
     lines = [
@@ -159,14 +159,11 @@ def cmd_check(args: argparse.Namespace) -> int:
         f"{', '.join(params)}",
         f"verified    {verified.terms} terms over {verified.counts} translate(s), "
         f"{verified.cones} cones: lattice bases, |det A[T]|, tie sets, relative interiors",
-        "cones       "
-        + (
-            f"equal to those of trop(X) in {verified.fan}, with their multiplicities"
-            if verified.fan
-            else "not compared with trop(X): no cached fan has this ideal's hash"
-        ),
-        f"degree      {verified.degree} = raw count {verified.raw} / delta {verified.delta}",
-        "not checked the completeness of the terms and delta",
+        f"cones       equal to those of trop(X) in {verified.fan}, with their multiplicities",
+        "complete    the engine, rerun for each translate, finds exactly these terms",
+        f"degree      {verified.degree} = raw count {verified.raw} / delta {verified.delta} "
+        "(delta recomputed)",
+        "trusted     the engine (rerun for completeness), gfan's trop(X), flint and Normaliz",
     ]
     emit(args, data, lines)
     return 0

@@ -44,6 +44,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         common,
         "solver",
         help="build or list minimal solvers (elimination templates)",
+        epilog=EPILOG_BUILD.split("\n\n")[0] + "\n  tropdeg solver list\n",
         description="Build an elimination template for X_[u] ∩ L, or list the built-in ones.",
     )
     ssub = solver.add_subparsers(dest="solver_command", metavar="SUBCOMMAND", required=True)
