@@ -123,8 +123,8 @@ def check_inputs(model: Model, say: Say) -> Checked:
         say(f"checking the {len(gens)} symmetry generator(s) exactly ...")
         verified = symmetry.verify(gens, equations, len(model.variables))
         say(
-            f"  a group of order {verified.order} fixes the ideal (verified in "
-            f"{verified.seconds:.1f} s); gfan traverses up to symmetry"
+            f"  a group of order {verified.order} fixes the ideal (verified exactly in "
+            f"{verified.seconds:.1f} s)"
         )
         source = model.provenance.get("symmetry_source", "declared in the model file")
         prov["symmetry"] = {**verified.provenance(model.variables), "source": source}
