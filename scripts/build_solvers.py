@@ -10,8 +10,12 @@ basis over Z/p): the same prime and seed give the same template.  Usage:
     python scripts/build_solvers.py --budget 300  # seconds of greedy row removal per action
     python scripts/build_solvers.py El --actions 1,8   # only these action variables
 
-The shipped templates were built with the defaults, except Fl1l2 and El (see
-docs/solvers.md for the commands and their times).
+The shipped templates were built with the defaults, except Fl1l2:
+
+    python scripts/build_solvers.py Fl1l2 --actions 1 --budget 60 --min-stability -3
+
+(its 438×462 template is not minimal and is accurate only after the Gauss–Newton steps;
+see docs/solvers.md).
 """
 
 from __future__ import annotations
@@ -31,6 +35,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--prime", type=int, default=PRIME)
     ap.add_argument("--budget", type=float, default=300.0)
     ap.add_argument(
+        "--min-stability",
+        type=float,
+        default=-5.0,
+        help="largest accepted 90th percentile log10 residual before refinement (default −5)",
+    )
+    ap.add_argument(
         "--actions", default=None, help="action variables to try, 1-based (default: all)"
     )
     args = ap.parse_args(argv)
@@ -44,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             p=args.prime,
             seed=args.seed,
             budget=args.budget,
+            min_stability=args.min_stability,
             actions=None if args.actions is None else [int(a) - 1 for a in args.actions.split(",")],
             log=lambda msg: print(msg, flush=True),
         )

@@ -183,3 +183,51 @@ def test_the_exact_system_vanishes_at_the_numerical_solutions() -> None:
         checked += 1
     assert checked >= 1
     assert relative_residuals(solver.problem, sols.m).max() < 1e-6
+
+
+def _undistorted_right(scenes) -> np.ndarray:  # type: ignore[no-untyped-def]
+    right = scenes.pairs[:, :, 1, :]
+    r2 = np.sum(right**2, axis=-1)
+    return right / (1 + scenes.lam[:, None] * r2)[..., None]
+
+
+def _found(out, want: np.ndarray, k: int, tol: float = 1e-6) -> float:  # type: ignore[no-untyped-def]
+    """The fraction of scenes whose true parameter vector is among the real solutions."""
+    hits = 0
+    for b in range(len(want)):
+        sol = out[b]
+        lam = sol.lam[sol.real][:, :k].real
+        if lam.size and np.min(np.max(np.abs(lam - want[b]) / np.abs(want[b]), axis=1)) < tol:
+            hits += 1
+    return hits / len(want)
+
+
+def test_eight_point_f_lambda_finds_the_truth() -> None:
+    """Both images distorted by one λ (Example 1.1): the left points distorted like the right."""
+    from tropdeg.experiments.scenes import distort
+
+    scenes = generate("noise-free", 60, seed=31, n_points=8)
+    pairs = scenes.pairs.copy()
+    pairs[:, :, 0, :] = distort(scenes.pairs[:, :, 0, :], scenes.lam)
+    out = builtin_solver("Fl").solve_batch(pairs)
+    assert _found(out, scenes.lam[:, None], 1) >= 0.95
+
+
+def test_e_f_lambda_finds_the_truth() -> None:
+    """E+fλ: the right camera has f and λ; the scene's cameras swapped (E ↦ Eᵀ)."""
+    from tropdeg.experiments.scenes import distort
+
+    scenes = generate("noise-free", 60, seed=32)
+    pairs = np.empty_like(scenes.pairs)
+    pairs[:, :, 0, :] = _undistorted_right(scenes)  # calibrated, f = 1, undistorted
+    pairs[:, :, 1, :] = distort(scenes.pairs[:, :, 0, :], scenes.lam)  # focal f, distorted
+    out = builtin_solver("Efl").solve_batch(pairs)
+    assert _found(out, scenes.lam[:, None], 1) >= 0.95
+    hits = 0
+    for b in range(60):
+        sol = out[b]
+        assert sol.f is not None
+        f = sol.f[sol.real].real
+        if f.size and np.min(np.abs(f - scenes.f[b]) / scenes.f[b]) < 1e-6:
+            hits += 1
+    assert hits >= 57

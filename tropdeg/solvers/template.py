@@ -504,11 +504,13 @@ def build_template(
     max_degree: int = 8,
     budget: float = 120.0,
     log: Callable[[str], None] | None = None,
+    min_stability: float = -5.0,
 ) -> Any:
     """Generate the elimination template of ``problem`` (Section 5.1); see the module doc.
 
     Raises :class:`SolverError` if |B| differs from ``problem.degree`` (tropdeg's degree) —
-    a finding, never a thing to tune — or if no action variable gives a stable template.
+    a finding, never a thing to tune — or if no action variable gives a stable template: one
+    whose 90th percentile log10 residual, before refinement, is below ``min_stability``.
     """
     from tropdeg.solvers.online import Template, stability
 
@@ -552,7 +554,7 @@ def build_template(
             f"  action γ{a + 1}: template {tpl.shape[0]}×{tpl.shape[1]}, "
             f"90th percentile log10 residual {err:.1f}"
         )
-        candidates.append((err > -5, tpl.shape[0] * tpl.shape[1], a, tpl, err))
+        candidates.append((err > min_stability, tpl.shape[0] * tpl.shape[1], a, tpl, err))
     if not candidates:
         raise SolverError(f"{problem.name}: no action variable gave a template")
     candidates.sort(key=lambda t: (t[0], t[1], t[4]))
@@ -562,6 +564,7 @@ def build_template(
     tpl = best[3]
     tpl.provenance["seconds"] = round(time.monotonic() - t0, 2)
     tpl.provenance["stability_p90_log10_residual"] = round(best[4], 2)
+    tpl.provenance["min_stability"] = min_stability
     tpl.provenance["tried"] = [
         {"action": c[2], "shape": list(c[3].shape), "p90_log10_residual": round(c[4], 2)}
         for c in candidates
