@@ -11,23 +11,57 @@ from tropdeg.degree import random_translate
 from tropdeg.engine import batched, native
 from tropdeg.engine.count import count
 from tropdeg.errors import CapacityLimit, InternalError
-from tropdeg.models.config import radial
+from tropdeg.models.config import parse_configuration, radial
 from tropdeg.tropical.variety import tropical_variety
 
 pytestmark = pytest.mark.kernels
 
 
+def _numpy_kernels(monkeypatch):
+    """Run the numpy inner loops (TROPDEG_KERNELS=numpy), so the count's label says so too."""
+    monkeypatch.setenv("TROPDEG_KERNELS", "numpy")
+    native.reload()
+
+
+G_POINT = {"u": [0, 0, 4, 0, 0, 4, 10, 10, 14]}  # 51 rows: keys of two words (test_batched.py)
+WIDE = {  # four parameters, exponents up to 30: products beyond int64
+    "sets": {
+        "x11": [[0, 0, 0, 0], [29, 3, 0, 17]],
+        "x13": [[0, 0, 0, 0], [0, 30, 11, 2]],
+        "x22": [[0, 0, 0, 0], [5, 0, 30, 26]],
+        "x31": [[0, 0, 0, 0], [30, 30, 1, 0]],
+        "x33": [[0, 0, 0, 0], [13, 7, 28, 30], [2, 2, 2, 2]],
+    }
+}
+
+
 @pytest.mark.parametrize(
     ("name", "config"),
-    [("E", radial(1, 1)), ("G", radial(2, 2)), ("E", radial(1, 1).shifted((1, 1)))],
-    ids=["E-t2", "G-t3", "E-t2-shifted"],
+    [
+        ("E", radial(1, 1)),
+        ("G", radial(2, 2)),
+        ("E", radial(1, 1).shifted((1, 1))),
+        ("G", G_POINT),
+        ("Gp", WIDE),
+    ],
+    ids=["E-t2", "G-t3", "E-t2-shifted", "G-51-rows", "Gp-wide"],
 )
 def test_kernels_and_numpy_find_the_same_terms(name, config, monkeypatch):
-    fan = tropical_variety(name).fan
+    variety = tropical_variety(name)
+    if isinstance(config, dict):
+        config = parse_configuration(config, variety.model.variables)
+    fan = variety.fan
     xi = random_translate(config, random.Random(11))
     compiled = count(fan, config, xi)
-    monkeypatch.setattr(native, "library", lambda: None)
-    plain = count(fan, config, xi)
+    assert compiled.engine == "batched (C kernels)" and compiled.fallback is None
+    try:
+        _numpy_kernels(monkeypatch)
+        assert native.library() is None
+        plain = count(fan, config, xi)
+    finally:
+        monkeypatch.delenv("TROPDEG_KERNELS")
+        native.reload()
+    assert plain.engine.startswith("batched (numpy") and plain.fallback is None
     assert compiled.terms == plain.terms
 
 
@@ -92,7 +126,7 @@ def test_rank_one_refuses_a_remainder_and_an_overflow():
                 native.rank_one(lib, np.zeros(1), one, m, zero, zero, div * one, out, small)
             assert refused.value.code == native.REMAINDER
     huge = np.array([[[2**61]]], dtype=np.int64)
-    with pytest.raises(CapacityLimit, match="overflow"):
+    with pytest.raises(CapacityLimit, match="2\\^62"):
         batched._kernel(native.rank_one, np.zeros(1), 4 * one, huge, zero, zero, one, out, False)
 
 
@@ -138,28 +172,83 @@ def test_stale_kernels_are_not_used(monkeypatch):
     assert native.library() is not None
 
 
-def test_key_set_finds_first_occurrences_across_inserts(monkeypatch):
-    """The C hash set against the numpy sort-based bookkeeping it replaces."""
+@pytest.mark.parametrize("words", [1, 3])
+def test_key_set_finds_first_occurrences_across_inserts(words, monkeypatch):
+    """The C hash set against the numpy bookkeeping it replaces, for keys of 1 and 3 words."""
     rng = np.random.default_rng(2)
-    hashed = batched._Seen()
+    hashed = batched._Seen(words)
     assert hashed.hashed is not None
     monkeypatch.setattr(native, "library", lambda: None)
-    plain = batched._Seen()
+    plain = batched._Seen(words)
     assert plain.hashed is None
     for size in (5, 300, 4000, 20000):  # the table grows several times
-        keys = rng.integers(0, 3 * size, size=size).astype(np.int64) << 20
+        keys = rng.integers(0, 3 * size, size=(size, words)).astype(np.int64) << 20
+        if words == 1:
+            keys = keys[:, 0]
+        else:
+            keys[:, 1:] = keys[:, 1:2] % 5  # keys that differ in their first word only
         assert np.array_equal(hashed.fresh(keys), plain.fresh(keys))
 
 
-def test_key_counts_match_the_sorting_route(monkeypatch):
+@pytest.mark.parametrize("words", [1, 4])
+def test_key_counts_match_the_sorting_route(words, monkeypatch):
     rng = np.random.default_rng(3)
     keys = rng.integers(0, 5000, size=6000).astype(np.int64)
     keys = keys[np.bincount(keys)[keys] <= 2]  # at most twice each
     thrice = np.array([7, 3, 7, 7], dtype=np.int64)
+    if words > 1:  # the same keys spread over several words: 0, k // 100, k % 100, ...
+        keys = np.stack([np.zeros_like(keys), keys // 100, keys % 100, keys % 7], axis=1)
+        thrice = np.stack([thrice, thrice, thrice, np.zeros_like(thrice)], axis=1)
     single = batched._unique_mask(keys)
+    counts = native.key_counts(native.library(), keys)
+    assert counts.max() == 2 and np.array_equal(single, counts == 1)
     with pytest.raises(InternalError, match="three times"):
         batched._unique_mask(thrice)
     monkeypatch.setattr(native, "library", lambda: None)
     assert np.array_equal(single, batched._unique_mask(keys))
     with pytest.raises(InternalError, match="three times"):
         batched._unique_mask(thrice)
+
+
+def test_negative_keys_are_refused_before_the_call():
+    with pytest.raises(InternalError, match="negative key"):
+        native.key_counts(native.library(), np.array([3, -1], dtype=np.int64))
+
+
+def test_relint_matches_exact_integers():
+    """w = a·(zs + zc·ξ) + s·wp beyond int64, its signs on the facets in 128 bits."""
+    lib = native.library()
+    rng = np.random.default_rng(5)
+    n_faces, f, n, k = 6, 4, 9, 300
+    normals = rng.integers(-3, 4, size=(n_faces, f, n)).astype(np.int64)
+    facets = rng.integers(-1, 10, size=(n_faces, f)).astype(np.int64)
+    faces = rng.integers(0, n_faces, size=k).astype(np.int64)
+    big = 2**55
+    a, s = (rng.integers(1, 2**20, size=k).astype(np.int64) for _ in range(2))
+    zs = rng.integers(-big, big, size=(k, n)).astype(np.int64)
+    zc = rng.integers(1, 2**20, size=k).astype(np.int64)
+    xi = rng.integers(0, 2**31, size=n).astype(np.int64)
+    wp = rng.integers(-big, big, size=(k, n)).astype(np.int64)
+    ints = [[int(x) for x in row] for row in zs]
+    w = [
+        [
+            int(a[i]) * (ints[i][x] + int(zc[i]) * int(xi[x])) + int(s[i]) * int(wp[i, x])
+            for x in range(n)
+        ]
+        for i in range(k)
+    ]
+    expected = []
+    for i in range(k):
+        hw = [
+            sum(int(h) * v for h, v in zip(normals[faces[i], p], w[i], strict=True))
+            for p in range(f)
+            if facets[faces[i], p] >= 0
+        ]
+        assert 0 not in hw  # random data: no walls
+        expected.append(all(v > 0 for v in hw))
+    got = native.relint(lib, faces, normals, facets, a, zs, zc, xi, s, wp)
+    assert got.tolist() == expected and 0 < sum(expected) < k
+    wall = np.zeros((1, n), dtype=np.int64)  # w = 0 lies on every wall
+    with pytest.raises(native.KernelError) as refused:
+        native.relint(lib, faces[:1], normals, facets, a[:1], wall, zc[:1] * 0, xi, s[:1], wall)
+    assert refused.value.code == native.TIE

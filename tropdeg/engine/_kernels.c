@@ -1,10 +1,10 @@
-/* Exact integer kernels of the batched stable-intersection engine (tropdeg/batched.py).
+/* Exact integer kernels of the batched stable-intersection engine (tropdeg/engine/batched.py).
  *
- * Plain C, loaded with ctypes (tropdeg/native.py): no Python or numpy headers.  Every array is
+ * Plain C, loaded with ctypes (tropdeg/engine/native.py): no Python or numpy headers.  Every array is
  * int64; an item's rows are addressed by an explicit item stride and a direction stride (in
  * elements), and the last axis is contiguous.  Products of two int64 are formed in __int128,
  * so nothing here can overflow silently: a result that leaves |x| < 2^62 (the engine's bound
- * for int64 data) is reported, and the caller falls back to the exact rational engine.
+ * for int64 data) is reported (OVERFLOW, a capacity limit of the int64 state).
  *
  * Return codes: 0 done, 1 an exact tie (the translate is not generic), 2 a division that
  * leaves a remainder (an internal error), 3 a result that does not fit.
@@ -19,8 +19,8 @@ typedef __int128 i128;
 #define OVERFLOW 3
 #define LIMIT ((int64_t)1 << 62)
 
-/* The version of the calling convention below; tropdeg/native.py refuses any other. */
-#define ABI 3
+/* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
+#define ABI 4
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -72,13 +72,15 @@ int ratio_test(int64_t k, int64_t d, int64_t rows, const int64_t *slack, int64_t
  * for x < width (ext maps entry x to the ambient coordinate it reads); row[w] receives the
  * ratio test of its first `rows` entries (-1: the walk does not stop).  With full == 0 only
  * those entries are computed, in the single scratch row delta_out; with full != 0 all of
- * delta, in delta_out + w*width.  The caller guarantees max|rho| * (max c + m *
- * max|state[:, 1:]|) < 2^62, so that int64 arithmetic is exact here. */
+ * delta, in delta_out + w*width.  With small != 0 the caller guarantees max|rho| * (max c + m *
+ * max|state[:, 1:]|) < 2^62, so that int64 arithmetic is exact; otherwise every entry is
+ * accumulated in 128 bits (each product of two int64 is below 2^126, and m < 2^20 of them
+ * cannot overflow) and must fit (|delta| < 2^62), or OVERFLOW is returned. */
 int enter_walks(int64_t nw, int64_t rows, int64_t width, int64_t m, int64_t n,
                 const int64_t *pt, const int64_t *ray, const int64_t *scale,
                 const int64_t *state, int64_t s_item, int64_t s_dir, const int64_t *rays,
-                const int64_t *ext, const int64_t *tiecoord, int64_t full, int64_t *delta_out,
-                int64_t *row) {
+                const int64_t *ext, const int64_t *tiecoord, int64_t full, int64_t small,
+                int64_t *delta_out, int64_t *row) {
     int64_t upto = full ? width : rows;
     for (int64_t w = 0; w < nw; w++) {
         int64_t i = pt[w];
@@ -87,12 +89,24 @@ int enter_walks(int64_t nw, int64_t rows, int64_t width, int64_t m, int64_t n,
         const int64_t *tc = tiecoord + i * m;
         int64_t *delta = delta_out + (full ? w * width : 0);
         int64_t c = scale[i];
-        for (int64_t x = 0; x < upto; x++) delta[x] = c * r[ext[x]];
-        for (int64_t q = 0; q < m; q++) {
-            int64_t f = r[tc[q]];
-            if (!f) continue;
-            const int64_t *dq = st + (1 + q) * s_dir;
-            for (int64_t x = 0; x < upto; x++) delta[x] -= f * dq[x];
+        if (small) {
+            for (int64_t x = 0; x < upto; x++) delta[x] = c * r[ext[x]];
+            for (int64_t q = 0; q < m; q++) {
+                int64_t f = r[tc[q]];
+                if (!f) continue;
+                const int64_t *dq = st + (1 + q) * s_dir;
+                for (int64_t x = 0; x < upto; x++) delta[x] -= f * dq[x];
+            }
+        } else {
+            for (int64_t x = 0; x < upto; x++) {
+                i128 acc = (i128)c * r[ext[x]];
+                for (int64_t q = 0; q < m; q++) {
+                    int64_t f = r[tc[q]];
+                    if (f) acc -= (i128)f * st[(1 + q) * s_dir + x];
+                }
+                if (!fits(acc)) return OVERFLOW;
+                delta[x] = (int64_t)acc;
+            }
         }
         int status = ratio_one(rows, st, delta, row + w);
         if (status) return status;
@@ -120,7 +134,8 @@ static int64_t max_abs(int64_t bound, int64_t x) { return x > bound ? x : (-x > 
  * With small != 0 the caller guarantees |a*M| + |u*v| < 2^62: the numerator is formed in int64
  * and divided exactly by a multiplication with the inverse of the odd part of div modulo 2^64,
  * verified by multiplying back (|q| <= 2^62 / div, so q * div cannot overflow).  Otherwise the
- * numerator is formed in 128 bits and divided. */
+ * numerator is formed in 128 bits and divided the same way (a 128-bit division only to tell a
+ * remainder from a quotient of 2^62 / div or more). */
 int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const int64_t *a,
              const int64_t *M,
              int64_t m_item, int64_t m_col, const int64_t *u, int64_t u_item, const int64_t *v,
@@ -153,11 +168,24 @@ int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const i
             } else {
                 for (int64_t w = 0; w < width; w++) {
                     i128 num = (i128)ai * mc[w] + (i128)uc * vi[w];
-                    i128 q = num / di;
-                    if (q * di != num) return REMAINDER;
-                    if (!fits(q)) return OVERFLOW;
-                    o[w] = (int64_t)q;
-                    b = max_abs(b, (int64_t)q);
+                    /* the same exact division in 128 bits: num / 2^shift, then the inverse of
+                     * the odd part modulo 2^64 gives the quotient if it fits, verified by
+                     * multiplying back; otherwise a (slow) 128-bit division tells a remainder
+                     * from a quotient that does not fit */
+                    int64_t q = 0;
+                    int ok = !(num & low);
+                    if (ok) {
+                        i128 half = num >> shift;
+                        q = (int64_t)((uint64_t)half * inv);
+                        ok = fits(q) && (i128)q * odd == half;
+                    }
+                    if (!ok) {
+                        i128 q128 = num / di;
+                        if (q128 * di != num) return REMAINDER;
+                        return OVERFLOW; /* exact, so the quotient did not fit */
+                    }
+                    o[w] = q;
+                    b = max_abs(b, q);
                 }
             }
             if (c == 0) {
@@ -172,30 +200,85 @@ int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const i
     return OK;
 }
 
-/* Hash sets of non-negative int64 keys: open addressing with linear probing in a table of
- * capacity cap (a power of two, kept at most half full by the caller); empty slots hold -1. */
-static uint64_t slot_of(int64_t key, int64_t cap) {
-    uint64_t x = (uint64_t)key; /* the splitmix64 finaliser */
+/* The relint tests of candidate vertices.  For items i < k, with w (n entries) a positive
+ * multiple of the w-part of the candidate,
+ *
+ *     w[x] = a[i] * (zs[i, x] + zc[i] * xi[x]) + s[i] * wp[i, x],
+ *
+ * out[i] = 1 if normals[faces[i], p] . w > 0 for every facet p < f of the face (facets[faces[i],
+ * p] >= 0), else 0; a zero on a facet returns TIE (a point on a wall: the translate is not
+ * generic).  zs, wp: row i at zs + i*z_item, wp + i*w_item; normals (faces, f, n) and facets
+ * (faces, f) contiguous.  Everything is formed in 128 bits; the caller guarantees
+ * n * max|normal| * (max|a| * max|zs + zc*xi| + max|s| * max|wp|) < 2^126. */
+int relint(int64_t k, int64_t n, int64_t f, const int64_t *faces, const int64_t *normals,
+           const int64_t *facets, const int64_t *a, const int64_t *zs, int64_t z_item,
+           const int64_t *zc, const int64_t *xi, const int64_t *s, const int64_t *wp,
+           int64_t w_item, int64_t *out) {
+    i128 w[n > 0 ? n : 1];
+    for (int64_t i = 0; i < k; i++) {
+        const int64_t *z = zs + i * z_item, *d = wp + i * w_item;
+        for (int64_t x = 0; x < n; x++)
+            w[x] = (i128)a[i] * ((i128)z[x] + (i128)zc[i] * xi[x]) + (i128)s[i] * d[x];
+        const int64_t *h = normals + faces[i] * f * n, *fa = facets + faces[i] * f;
+        int64_t inside = 1;
+        for (int64_t p = 0; p < f; p++, h += n) {
+            if (fa[p] < 0) continue;
+            i128 hw = 0;
+            for (int64_t x = 0; x < n; x++)
+                if (h[x]) hw += (i128)h[x] * w[x];
+            if (hw == 0) return TIE;
+            if (hw < 0) inside = 0;
+        }
+        out[i] = inside;
+    }
+    return OK;
+}
+
+/* Hash sets of keys of `words` int64 each, the first non-negative (a face index, or the whole
+ * key when words == 1): open addressing with linear probing in a table of capacity cap (a
+ * power of two, kept at most half full by the caller) of cap * words entries; an empty slot
+ * has -1 as its first word.  A key is one word face * 2^R + bitmask(T) when that fits in 62
+ * bits, else the face and the bitmask of T in 62-bit words (tropdeg/engine/batched.py). */
+static uint64_t mix(uint64_t x) { /* the splitmix64 finaliser */
     x ^= x >> 30;
     x *= 0xbf58476d1ce4e5b9ULL;
     x ^= x >> 27;
     x *= 0x94d049bb133111ebULL;
     x ^= x >> 31;
+    return x;
+}
+
+static uint64_t slot_of(const int64_t *key, int64_t words, int64_t cap) {
+    uint64_t x = 0;
+    for (int64_t k = 0; k < words; k++) x = mix(x ^ (uint64_t)key[k]);
     return x & (uint64_t)(cap - 1);
 }
 
-/* Insert keys[0..n) into the set; fresh[h++] = i for every key not in it before (the first
- * occurrence of a new key), *count = h. */
-int insert_keys(int64_t n, const int64_t *keys, int64_t *table, int64_t cap, int64_t *fresh,
-                int64_t *count) {
+static int same_key(const int64_t *a, const int64_t *b, int64_t words) {
+    for (int64_t k = 0; k < words; k++)
+        if (a[k] != b[k]) return 0;
+    return 1;
+}
+
+/* The slot of key in the table: where it is, or the empty slot where it belongs. */
+static uint64_t find_slot(const int64_t *key, int64_t words, const int64_t *table, int64_t cap) {
+    uint64_t s = slot_of(key, words, cap);
+    while (table[s * words] != -1 && !same_key(table + s * words, key, words))
+        s = (s + 1) & (uint64_t)(cap - 1);
+    return s;
+}
+
+/* Insert keys[0..n) (row i at keys + i*words) into the set; fresh[h++] = i for every key not in
+ * it before (the first occurrence of a new key), *count = h. */
+int insert_keys(int64_t n, int64_t words, const int64_t *keys, int64_t *table, int64_t cap,
+                int64_t *fresh, int64_t *count) {
     int64_t h = 0;
     for (int64_t i = 0; i < n; i++) {
-        int64_t key = keys[i];
-        if (key < 0) return OVERFLOW;
-        uint64_t s = slot_of(key, cap);
-        while (table[s] != -1 && table[s] != key) s = (s + 1) & (uint64_t)(cap - 1);
-        if (table[s] == -1) {
-            table[s] = key;
+        const int64_t *key = keys + i * words;
+        if (key[0] < 0) return OVERFLOW;
+        uint64_t s = find_slot(key, words, table, cap);
+        if (table[s * words] == -1) {
+            for (int64_t k = 0; k < words; k++) table[s * words + k] = key[k];
             fresh[h++] = i;
         }
     }
@@ -205,16 +288,16 @@ int insert_keys(int64_t n, const int64_t *keys, int64_t *table, int64_t cap, int
 
 /* mult[i] = the number of occurrences of keys[i] among keys[0..n), with an empty table and a
  * zeroed counts array of capacity cap as scratch. */
-int key_counts(int64_t n, const int64_t *keys, int64_t *table, int64_t *counts, int64_t cap,
-               int64_t *mult) {
+int key_counts(int64_t n, int64_t words, const int64_t *keys, int64_t *table, int64_t *counts,
+               int64_t cap, int64_t *mult) {
     for (int64_t pass = 0; pass < 2; pass++) {
         for (int64_t i = 0; i < n; i++) {
-            int64_t key = keys[i];
-            if (key < 0) return OVERFLOW;
-            uint64_t s = slot_of(key, cap);
-            while (table[s] != -1 && table[s] != key) s = (s + 1) & (uint64_t)(cap - 1);
+            const int64_t *key = keys + i * words;
+            if (key[0] < 0) return OVERFLOW;
+            uint64_t s = find_slot(key, words, table, cap);
             if (pass == 0) {
-                table[s] = key;
+                if (table[s * words] == -1)
+                    for (int64_t k = 0; k < words; k++) table[s * words + k] = key[k];
                 counts[s]++;
             } else {
                 mult[i] = counts[s];

@@ -113,6 +113,8 @@ XI_BOUND = 2**31
 MARGIN = 1e-9
 # Products and sums are kept below this bound (int64 holds up to 2^63 − 1).
 LIMIT = 2**62
+# Bits of the tie-set bitmask per int64 word of a key that does not fit in one word.
+KEY_BITS = 62
 # Items processed per numpy pass (keeps the (items, 1+m, R+n) stacks in cache).
 CHUNK = 2048
 
@@ -134,7 +136,7 @@ def _exact_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _to_int64(a: np.ndarray) -> np.ndarray:
     """An object array of Python integers as int64, refused if it does not fit."""
     if a.size and int(np.abs(a).max()) >= LIMIT:
-        raise CapacityLimit("an int64 result overflows")
+        raise CapacityLimit("an entry of a vertex state reaches 2^62 (int64 holds the state)")
     return a.astype(Int)
 
 
@@ -178,6 +180,16 @@ def _exact_divide(num: np.ndarray, div: np.ndarray) -> np.ndarray:
     return q
 
 
+def _exact_divide_object(num: np.ndarray, div: np.ndarray) -> np.ndarray:
+    """num / div for an object array ``num`` (k, ...) of Python integers and positive ``div``
+    (k,), known to be exact (a remainder: InternalError)."""
+    d = div.astype(object).reshape(-1, *([1] * (num.ndim - 1)))
+    q = num // d
+    if np.any(q * d != num):
+        raise InternalError("batched engine: an exact division leaves a remainder")
+    return q
+
+
 def _chunks(n: int, size: int = CHUNK) -> Iterator[slice]:
     for lo in range(0, n, size):
         yield slice(lo, min(n, lo + size))
@@ -192,7 +204,9 @@ def _kernel(call: Callable[..., Any], *args: Any) -> Any:
             raise NotGenericBatch("tie in a ratio test") from None
         if exc.code == native.REMAINDER:
             raise InternalError("batched engine: an exact division leaves a remainder") from None
-        raise CapacityLimit("an int64 result overflows") from None
+        raise CapacityLimit(
+            "an entry of a vertex state reaches 2^62 (int64 holds the state)"
+        ) from None
 
 
 @dataclass
@@ -318,26 +332,26 @@ class _Store:
 
 
 class _Seen:
-    """The (face, tie set) keys met so far on one level."""
+    """The (face, tie set) keys met so far on one level (:meth:`Engine._keys`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, words: int = 1) -> None:
         self.keys = np.zeros(0, dtype=Int)
         self.wide: set[bytes] = set()
         lib = native.library()
-        self.hashed = native.KeySet(lib) if lib is not None else None
+        self.hashed = native.KeySet(lib, words) if lib is not None else None
 
     def fresh(self, keys: np.ndarray) -> np.ndarray:
         """Indices of the first occurrence of each key not met before; records them."""
-        if keys.ndim == 2:  # rows of (face, sorted ties)
+        if self.hashed is not None:
+            return self.hashed.insert(keys)
+        if keys.ndim == 2:  # keys of several words: their bytes
             out = []
-            for i, row in enumerate(keys):
+            for i, row in enumerate(np.ascontiguousarray(keys)):
                 b = row.tobytes()
                 if b not in self.wide:
                     self.wide.add(b)
                     out.append(i)
             return np.array(out, dtype=np.int64)
-        if self.hashed is not None:
-            return self.hashed.insert(keys)
         uniq, first = np.unique(keys, return_index=True)
         if len(self.keys):
             pos = np.minimum(np.searchsorted(self.keys, uniq), len(self.keys) - 1)
@@ -378,6 +392,13 @@ class Engine:
             cached = (lattice, lin_basis, levels)
             fan.memo.batched_levels = cached
         _, self.lin_basis, self.levels = cached
+        # The (face, T) keys (:meth:`_keys`): one width for the whole count, so that every key
+        # of a level is written the same way and equal pairs get equal keys.
+        most_faces = max(len(lvl) for lvl in self.arrays)
+        if self.rows + max(most_faces - 1, 0).bit_length() <= 62:
+            self.key_words = 1
+        else:
+            self.key_words = 1 + -(-self.rows // KEY_BITS)
         # Where the state keeps w: if every coordinate i has the exponent 0 in its set, the row
         # (i, 0) reads Φ(w, s) = w_i, so rows ``w_rows`` of the state already hold c·(w − ξ_(i,0))
         # and its directions' w; otherwise n extra rows hold c·w and the directions' w.
@@ -450,17 +471,29 @@ class Engine:
     def _keys(
         self, faces: np.ndarray, ties: np.ndarray, which: np.ndarray | None = None
     ) -> np.ndarray:
-        """One int64 per (face, tie set): face·2^R + Σ 2^t, or rows (face, sorted T).
+        """The key of each (face, tie set): equal exactly for equal faces and sets T.
 
+        One int64 face·2^R + Σ_{t ∈ T} 2^t when that fits in 62 bits for every face of the
+        fan, else rows (face, the bitmask of T in words of KEY_BITS bits).  The choice is made
+        once per count (``key_words``): keys of two widths would never compare equal.
         With ``which``, the tie sets are ``ties[which]`` (computed once per row of ``ties``).
         """
+        words = self.key_words
         if not len(faces):
-            return np.zeros(0, dtype=Int)
-        if self.rows + int(faces.max()).bit_length() <= 62:
-            mask = np.bitwise_or.reduce(np.left_shift(np.int64(1), ties), axis=1)
+            return np.zeros((0,) if words == 1 else (0, words), dtype=Int)
+        bit = np.left_shift(np.int64(1), ties % KEY_BITS)
+        if words == 1:
+            mask = np.bitwise_or.reduce(bit, axis=1)
             return (faces << self.rows) | (mask if which is None else mask[which])
-        rows = np.sort(ties, axis=1)
-        return np.concatenate([faces[:, None], rows if which is None else rows[which]], axis=1)
+        word = ties // KEY_BITS
+        masks = np.zeros((len(ties), words - 1), dtype=Int)
+        rows = np.arange(len(ties))
+        for q in range(ties.shape[1]):  # the ties of a set are distinct: a sum is an or
+            masks[rows, word[:, q]] += bit[:, q]
+        keys = np.empty((len(faces), words), dtype=Int)
+        keys[:, 0] = faces
+        keys[:, 1:] = masks if which is None else masks[which]
+        return keys
 
     def _w(self, points: _Points, idx: np.ndarray) -> tuple[np.ndarray, int]:
         """c·w(v) for the points ``points[idx]`` (Python integers if it may not fit), a bound."""
@@ -529,16 +562,35 @@ class Engine:
         lvl: _Level,
         faces: np.ndarray,
         a: np.ndarray,
-        z: np.ndarray,
+        points: _Points,
+        idx: np.ndarray,
         s_j: np.ndarray,
         w_p: np.ndarray,
-        bounds: tuple[int, int],
+        b_dir: int,
     ) -> np.ndarray:
         """Whether w = a·z + s_j·w_p (a positive multiple of w(v')) lies in relint G.
 
-        ``bounds`` = (bound on |a| and |w_p|, bound on |z| and |s_j|).
+        z = c·w(v) for the points ``points[idx]``; ``b_dir`` bounds |a| and |w_p|, and the
+        points' bounds |s_j|.  In 128 bits in C (:func:`native.relint`) when the bound allows,
+        else in int64 or Python integers in numpy.
         """
-        b_dir, b_big = bounds
+        lib = native.library()
+        b_z = points.bound + points.scale_bound * _bound(self.xi_w)
+        b_big = max(points.bound, b_z)
+        if lib is not None and 2 * self.n * lvl.normals_bound * b_dir * b_big < 2**126:
+            zs = points.state[idx, 0][:, self.w_rows]
+            # rows (i, 0) hold c·(w_i − ξ_(i,0)), or the n rows below hold c·w
+            wide = self.width > self.rows
+            zc = np.zeros(len(idx), dtype=Int) if wide else points.scale[idx]
+            try:
+                return native.relint(
+                    *(lib, faces, lvl.normals, lvl.facets, a, zs, zc, self.xi_w, s_j, w_p)
+                )
+            except native.KernelError as exc:
+                if exc.code == native.TIE:
+                    raise NotGenericBatch("a point lies on a wall of the fan") from None
+                raise InternalError(f"batched engine: relint refused (code {exc.code})") from None
+        z, _ = self._w(points, idx)
         if _fits((2, b_dir, b_big, lvl.normals_bound, self.n)):
             w = a[:, None] * z + s_j[:, None] * w_p
             hz = np.matmul(lvl.normals[faces], w[:, :, None])[:, :, 0]
@@ -612,14 +664,14 @@ class Engine:
         if first is None:
             return []
         # V of the lineality face (every vertex of P), then level by level upwards
-        seen = _Seen()
+        seen = _Seen(self.key_words)
         points = self._search(
             None, _Store.of(first.take(seen.fresh(self._keys(first.faces, first.ties)))), seen
         )
         for j, lvl in enumerate(self.levels, start=2):
             if progress is not None:
                 progress(j - 1, n_levels)
-            seen = _Seen()
+            seen = _Seen(self.key_words)
             entered = self._enter(lvl, points, seen)
             del points  # the level below is done with: free it before the search grows
             points = self._search(lvl, entered, seen)
@@ -664,20 +716,20 @@ class Engine:
         pair_all = cof_first[pt_all] + offset
         single = _unique_mask(self._keys(lvl.cof_face[pair_all], points.ties, pt_all))
         pairs = pair_all[single]  # still sorted by point
+        # |δ| ≤ n·max|ρ|·(c + m·max|d|): int64 suffices below 2^62, else 128 bits (C) or
+        # Python integers (numpy), and only a δ of 2^62 or more is a capacity limit
         b_psi = points.scale_bound + m_f * points.dir_bound
-        if not _fits((n, b_psi, lvl.rays_bound)):
-            raise CapacityLimit("entering directions could overflow")
-        b_delta = n * b_psi * lvl.rays_bound
+        small = _fits((n, b_psi, lvl.rays_bound))
         b_big = points.bound
         lib = native.library()
         pt_w = pt_all[single]
         delta: np.ndarray | None = None
         if lib is not None:  # the ratio tests first, δ for the fresh walks only (memory)
-            row, _ = self._walks_c(lvl, points, pt_w, pairs, full=False)
+            row, _ = self._walks_c(lvl, points, pt_w, pairs, False, small)
             stop = np.nonzero(row >= 0)[0]
             pt, pair, j = pt_w[stop], pairs[stop], row[stop]
         else:
-            pt, pair, j, delta = self._walks_numpy(lvl, points, pt_w, pairs)
+            pt, pair, j, delta = self._walks_numpy(lvl, points, pt_w, pairs, small)
         if not len(pt):
             return empty
         g = lvl.cof_face[pair]
@@ -685,34 +737,32 @@ class Engine:
         fresh = seen.fresh(self._keys(g, ties))
         pt, pair, j, g, ties = (x[fresh] for x in (pt, pair, j, g, ties))
         if delta is None:
-            row, delta = self._walks_c(lvl, points, pt, pair, full=True)
+            row, delta = self._walks_c(lvl, points, pt, pair, True, small)
             if not np.array_equal(row, j):
                 raise InternalError("batched engine: a walk changed its blocking row")
         else:
             delta = delta[fresh]
+        b_delta = _bound(delta)
         # Every walk left after the through-edges ends in relint G (module docstring); the
         # exact test is kept, for the walls (NotGenericBatch) and as a check of that argument.
-        z, b_z = self._w(points, pt)
         inside = self._inside(
             lvl,
             g,
             -delta[np.arange(len(g)), j],
-            z,
+            points,
+            pt,
             points.state[pt, 0, j],
             delta[:, self.w_rows],
-            (b_delta, max(b_big, b_z)),
+            b_delta,
         )
         if not np.all(inside):
             raise InternalError("batched engine: an entering walk left its face")
         # the step into G: [M_F | δ] pivoted on (row j, column m_F + 1), divided by c_F·q
         index_bound = int(lvl.cof_index.max()) if len(lvl.cof_index) else 1
-        if not _fits(
-            (b_delta, b_big),
-            (b_big, b_delta),
-            (points.scale_bound, b_delta),
-            (points.scale_bound, index_bound),
-        ):
-            raise CapacityLimit("an entering step could overflow")
+        if not _fits((points.scale_bound, index_bound)):
+            raise CapacityLimit("a scale times a lattice index does not fit in int64")
+        # a·M + u ⊗ δ with |a|, |δ| ≤ b_delta and |M|, |u| ≤ b_big (and c_F·δ in numpy)
+        small = _fits((b_delta, b_big), (b_big, b_delta), (points.scale_bound, b_delta))
         index = lvl.cof_index[pair]
         scale = points.scale[pt]
         a = -delta[np.arange(len(g)), j]
@@ -722,7 +772,7 @@ class Engine:
         if lib is not None:
             u = points.state[pt, :, j]
             b_slack, b_dir = _kernel(
-                native.rank_one, pt, a, points.state, u, delta, scale * index, new, True
+                native.rank_one, pt, a, points.state, u, delta, scale * index, new, small
             )
             last = new[:, m_f + 1]  # −c_F·δ / (c_F·q) = −δ/q, and q is mostly 1
             np.negative(delta, out=last)
@@ -731,7 +781,7 @@ class Engine:
                 last[wide] = _exact_divide(last[wide], index[wide])
             b_dir = max(b_dir, _bound(new[:, m_f + 1]))
             bounds: tuple[int, int, int] | None = (max(b_slack, b_dir), b_dir, 0)
-        else:
+        elif small:
             for sl in _chunks(len(g)):
                 st = points.state[pt[sl]]  # (k, m_F + 1, R + n)
                 d = delta[sl]
@@ -740,6 +790,16 @@ class Engine:
                 head += st[np.arange(len(d)), :, j[sl]][:, :, None] * d[:, None, :]
                 np.multiply(d, -scale[sl, None], out=new[sl, m_f + 1])
                 new[sl] = _exact_divide(new[sl], scale[sl] * index[sl])
+            bounds = None
+        else:  # the same in Python integers, each result checked to fit
+            for sl in _chunks(len(g)):
+                st = points.state[pt[sl]].astype(object)
+                d = delta[sl].astype(object)
+                num = np.empty((len(d), m_f + 2, width), dtype=object)
+                num[:, : m_f + 1] = st * a[sl].astype(object)[:, None, None]
+                num[:, : m_f + 1] += st[np.arange(len(d)), :, j[sl]][:, :, None] * d[:, None, :]
+                num[:, m_f + 1] = -d * scale[sl].astype(object)[:, None]
+                new[sl] = _to_int64(_exact_divide_object(num, scale[sl] * index[sl]))
             bounds = None
         self._check_slacks(new, m_f + 1)
         scales = _exact_divide(a, index)
@@ -755,21 +815,22 @@ class Engine:
         pt_w: np.ndarray,
         pairs: np.ndarray,
         full: bool,
+        small: bool,
     ) -> tuple[np.ndarray, np.ndarray]:
         """The walks from points[pt_w[w]] along the rays of the pairs[w]: (row, δ).
 
         ``row[w]`` is the blocking row (−1: a ray).  δ (walks, R + n) only if ``full``, else
-        an empty array (``enter_walks`` in _kernels.c).
+        an empty array (``enter_walks`` in _kernels.c; in 128 bits unless ``small``).
         """
         ext = np.concatenate([self.coords, np.arange(self.width - self.rows, dtype=Int)])
         return _kernel(
             native.enter_walks,
             *(pt_w, pairs, points.scale, points.state, lvl.cof_rays, ext),
-            *(self.coords[points.ties], self.rows, full),
+            *(self.coords[points.ties], self.rows, full, small),
         )
 
     def _walks_numpy(
-        self, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray
+        self, lvl: _Level, points: _Points, pt_w: np.ndarray, pairs: np.ndarray, small: bool
     ) -> tuple[np.ndarray, ...]:
         """The walks that stop: (pt, pair, row, δ), as :meth:`_walks_c` in numpy.
 
@@ -777,9 +838,14 @@ class Engine:
         a zero ray gives zero rates, a ray), so that the walks from one point into all its
         cofaces take one product: δ = c_F·[Φ(ρ, 0); ρ] − M_F[:, 1:]·ρ[i(T)] for the K rays, where
         Φ(ρ, 0) = ρ[i] (row j reads coordinate i(j)), and the n bottom rows only where the walk
-        stops.
+        stops.  Unless ``small`` (see :meth:`_enter`), δ is formed in Python integers and each
+        entry checked to fit.
         """
         rows = self.rows
+        # the products in int64, or in Python integers (object arrays) when they may not fit
+        wide: Callable[[np.ndarray], np.ndarray] = (
+            (lambda x: x) if small else (lambda x: x.astype(object))
+        )
         counts = np.bincount(pt_w, minlength=len(points))
         first = np.cumsum(counts) - counts
         # bucket widths: exact up to 8, then powers of two (padding wastes < half)
@@ -800,17 +866,21 @@ class Engine:
                 rho = np.where(valid[:, :, None], lvl.cof_rays[pair], 0)  # (k, pad, n)
                 cidx = self.coords[points.ties[idx]]  # (k, m_F): the coordinates of T
                 rho_t = np.take_along_axis(rho, cidx[:, None, :], axis=2)  # Φ(ρ)_T
-                rates = scale[:, None, None] * rho[:, :, self.coords] - np.matmul(
-                    rho_t, st[:, 1:, :rows]
+                rates = wide(scale)[:, None, None] * wide(rho[:, :, self.coords]) - np.matmul(
+                    wide(rho_t), wide(st[:, 1:, :rows])
                 )  # (k, pad, R): the top of δ
+                if not small:
+                    rates = _to_int64(rates)
                 j = self._ratio_test(st[:, 0, :rows], rates)  # (k, pad)
                 hi, hs = np.nonzero(j >= 0)
                 delta = rates[hi, hs]
                 if self.width > rows:  # the w rows of δ, for the walks that stop
                     w_part = (
-                        scale[hi, None] * rho[hi, hs]
-                        - np.matmul(rho_t[hi, hs][:, None, :], st[hi, 1:, rows:])[:, 0]
+                        wide(scale[hi, None]) * wide(rho[hi, hs])
+                        - np.matmul(wide(rho_t[hi, hs][:, None, :]), wide(st[hi, 1:, rows:]))[:, 0]
                     )
+                    if not small:
+                        w_part = _to_int64(w_part)
                     delta = np.concatenate([delta, w_part], axis=1)
                 hits.append((idx[hi], pair[hi, hs], j[hi, hs], delta))
         if not hits:
@@ -844,15 +914,15 @@ class Engine:
             fresh = seen.fresh(self._keys(points.faces[i_idx], ties))
             i_idx, p_idx, j_idx, ties = i_idx[fresh], p_idx[fresh], j_idx[fresh], ties[fresh]
             if lvl is not None:
-                z, b_z = self._w(points, i_idx)
                 inside = self._inside(
                     lvl,
                     points.faces[i_idx],
                     -points.state[i_idx, p_idx + 1, j_idx],
-                    z,
+                    points,
+                    i_idx,
                     points.state[i_idx, 0, j_idx],
                     points.state[i_idx, p_idx + 1][:, self.w_rows],
-                    (points.dir_bound, max(points.bound, b_z)),
+                    points.dir_bound,
                 )
                 i_idx, p_idx, j_idx, ties = (x[inside] for x in (i_idx, p_idx, j_idx, ties))
             if len(i_idx) == 0:
@@ -867,29 +937,25 @@ class Engine:
 
 
 def _unique_mask(keys: np.ndarray) -> np.ndarray:
-    """Which keys (int64, or rows) occur once; a key occurring three times is refused."""
-    if keys.ndim == 2:
-        _, inverse, multiplicity = np.unique(keys, return_inverse=True, return_counts=True, axis=0)
-        if np.any(multiplicity > 2):
-            raise InternalError("batched engine: a line meets the boundary of a cone three times")
-        return np.asarray(multiplicity[inverse.reshape(-1)] == 1)
+    """Which keys (int64, or rows of several words) occur once.
+
+    A key is a pair (G, T) of a face and the tie set of a point x of V(F) on a facet F of G;
+    all such x lie on the line {T tight} of span(G) × R^r, which meets the boundary of the
+    convex cone G at most twice (in the relative interiors of facets, ξ being generic), and
+    V(F) holds each vertex once.  A key occurring three times is therefore a bug.
+    """
     lib = native.library()
     if lib is not None:
         counts = _kernel(native.key_counts, keys)
-        if len(keys) and int(counts.max()) > 2:
-            raise InternalError("batched engine: a line meets the boundary of a cone three times")
-        return np.asarray(counts == 1)
-    order = np.argsort(keys)
-    ordered = keys[order]
-    same = ordered[1:] == ordered[:-1]  # same[i]: positions i and i + 1 agree
-    if np.any(same[1:] & same[:-1]):
+    else:
+        axis = 0 if keys.ndim == 2 else None
+        _, inverse, multiplicity = np.unique(
+            keys, return_inverse=True, return_counts=True, axis=axis
+        )
+        counts = multiplicity[inverse.reshape(-1)]
+    if len(keys) and int(counts.max()) > 2:
         raise InternalError("batched engine: a line meets the boundary of a cone three times")
-    repeated = np.zeros(len(keys), dtype=bool)
-    repeated[1:] |= same
-    repeated[:-1] |= same
-    single = np.empty(len(keys), dtype=bool)
-    single[order] = ~repeated
-    return single
+    return np.asarray(counts == 1)
 
 
 def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:

@@ -4,8 +4,8 @@ They are built when tropdeg is installed with a C compiler (``setup.py``; option
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact
 steps in numpy.  :func:`library` returns None then; :func:`status` says which is in use.
 
-:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`key_counts` and
-:class:`KeySet` marshal numpy arrays (int64, last axis contiguous; strides are passed in
+:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`relint`, :func:`key_counts`
+and :class:`KeySet` marshal numpy arrays (int64, last axis contiguous; strides are passed in
 elements), check the shapes and indices the C code relies on, and raise :class:`KernelError`
 with the kernel's return code when it refuses; arguments that break what the C code relies on
 (a bug of the caller) raise :class:`~tropdeg.errors.InternalError` before the call.
@@ -26,7 +26,7 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW = 0, 1, 2, 3
-ABI = 3
+ABI = 4
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -35,15 +35,17 @@ _RANK_ONE_TAIL = (_PTR, _PTR, _I64, _I64, _PTR)  # div, out; o_item, small; boun
 _SIGNATURES = {
     # k, d, rows; slack, s_item; rates, r_item, r_dir; out
     "ratio_test": [_I64, _I64, _I64, _PTR, _I64, _PTR, _I64, _I64, _PTR],
-    # nw, rows, width, m, n; pt, ray, scale, state; s_item, s_dir; rays, ext, tiecoord; full;
-    # delta_out, row
-    "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 3, _I64, _PTR, _PTR],
+    # nw, rows, width, m, n; pt, ray, scale, state; s_item, s_dir; rays, ext, tiecoord; full,
+    # small; delta_out, row
+    "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 3, _I64, _I64, _PTR, _PTR],
     # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; then the tail
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, _I64, _I64, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
-    # n, keys, table, cap, fresh, count
-    "insert_keys": [_I64, _PTR, _PTR, _I64, _PTR, _PTR],
-    # n, keys, table, counts, cap, mult
-    "key_counts": [_I64, _PTR, _PTR, _PTR, _I64, _PTR],
+    # k, n, f; faces, normals, facets, a; zs, z_item; zc, xi, s; wp, w_item; out
+    "relint": [*[_I64] * 3, *[_PTR] * 5, _I64, *[_PTR] * 4, _I64, _PTR],
+    # n, words, keys, table, cap, fresh, count
+    "insert_keys": [_I64, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
+    # n, words, keys, table, counts, cap, mult
+    "key_counts": [_I64, _I64, _PTR, _PTR, _PTR, _I64, _PTR],
 }
 
 
@@ -154,12 +156,14 @@ def enter_walks(
     tiecoord: np.ndarray,
     rows: int,
     full: bool,
+    small: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The walks from the points pt[w] (scale, state) along rays[ray[w]]: (row, δ).
 
     ``row[w]`` is the blocking row (−1: a ray); δ (walks, width) only if ``full``, else an
     empty array.  ``ext`` maps the entries of δ to ambient coordinates, ``tiecoord`` the ties
-    of every point.
+    of every point.  ``small``: max|ρ|·(max c + m·max|state[:, 1:]|) < 2^62 is known, so int64
+    suffices; otherwise δ is accumulated in 128 bits and must fit (OVERFLOW).
     """
     pt, ray, scale, ext, tiecoord = (_int64(x) for x in (pt, ray, scale, ext, tiecoord))
     rays = _int64(rays)
@@ -176,7 +180,8 @@ def enter_walks(
             lib.enter_walks(
                 *(nw, rows, width, m, n, pt.ctypes.data, ray.ctypes.data, scale.ctypes.data),
                 *(state.ctypes.data, s_item, s_dir, rays.ctypes.data, ext.ctypes.data),
-                *(tiecoord.ctypes.data, int(full), delta.ctypes.data, row.ctypes.data),
+                *(tiecoord.ctypes.data, int(full), int(small)),
+                *(delta.ctypes.data, row.ctypes.data),
             )
         )
     return row, delta if full else delta[:0]
@@ -221,42 +226,89 @@ def rank_one(
     return int(bounds[0]), int(bounds[1])
 
 
+def relint(
+    lib: Any,
+    faces: np.ndarray,
+    normals: np.ndarray,
+    facets: np.ndarray,
+    a: np.ndarray,
+    zs: np.ndarray,
+    zc: np.ndarray,
+    xi: np.ndarray,
+    s: np.ndarray,
+    wp: np.ndarray,
+) -> np.ndarray:
+    """Whether w = a·(zs + zc·ξ) + s·wp lies strictly inside every facet of its face (bool, k).
+
+    ``normals`` (faces, f, n) and ``facets`` (faces, f) of one level, −1 padded; the items'
+    ``faces``, ``a``, ``zc``, ``s`` (k,) and ``zs``, ``wp`` (k, n).  A zero on a facet: TIE.
+    The caller bounds every h·w below 2^126.
+    """
+    faces, a, zc, s, xi = (_int64(x) for x in (faces, a, zc, s, xi))
+    normals, facets, zs, wp = (_int64(x) for x in (normals, facets, zs, wp))
+    k, (n_faces, f, n) = len(faces), normals.shape
+    _require(facets.shape == (n_faces, f) and len(xi) == n, "relint: level shapes")
+    _require(len(a) == len(zc) == len(s) == k, "relint: lengths")
+    _require(zs.shape == (k, n) and wp.shape == (k, n), "relint: item shapes")
+    _require(_within(faces, n_faces), "relint: a face index")
+    out = np.empty(k, dtype=np.int64)
+    if k:
+        (z_item,), (w_item,) = _strides(zs), _strides(wp)
+        _run(
+            lib.relint(
+                *(k, n, f, faces.ctypes.data, normals.ctypes.data, facets.ctypes.data),
+                *(a.ctypes.data, zs.ctypes.data, z_item, zc.ctypes.data, xi.ctypes.data),
+                *(s.ctypes.data, wp.ctypes.data, w_item, out.ctypes.data),
+            )
+        )
+    return out.astype(bool)
+
+
 def _capacity(n: int) -> int:
     """A power of two at least 2n (a hash table at most half full)."""
     return 1 << max(4, (2 * n - 1).bit_length())
 
 
-class KeySet:
-    """A growing set of non-negative int64 keys (a hash table in C)."""
+def _key_rows(keys: np.ndarray, what: str) -> np.ndarray:
+    """Keys (k,) or (k, words) as a contiguous int64 array (k, words), first words ≥ 0."""
+    keys = _int64(keys)
+    rows = keys[:, None] if keys.ndim == 1 else keys
+    _require(rows.ndim == 2 and rows.shape[1] >= 1, f"{what}: keys of no words")
+    _require(not len(rows) or int(rows[:, 0].min()) >= 0, f"{what}: a negative key")
+    return rows
 
-    def __init__(self, lib: Any) -> None:
+
+class KeySet:
+    """A growing set of keys of ``words`` int64 each, the first non-negative (a hash table in C).
+
+    Keys are passed as (k,) for one word, or (k, words).
+    """
+
+    def __init__(self, lib: Any, words: int = 1) -> None:
         self.lib = lib
+        self.words = words
         self.size = 0
-        self.table = np.full(_capacity(0), -1, dtype=np.int64)
+        self.table = np.full((_capacity(0), words), -1, dtype=np.int64)
 
     def insert(self, keys: np.ndarray) -> np.ndarray:
         """Indices (increasing) of the first occurrence of each key not in the set; adds them."""
-        keys = _int64(keys)
-        if len(self.table) < _capacity(self.size + len(keys)):
-            old = self.table[self.table >= 0]
-            self.table = np.full(_capacity(self.size + len(keys)), -1, dtype=np.int64)
+        rows = _key_rows(keys, "KeySet")
+        _require(rows.shape[1] == self.words, "KeySet: keys of another width")
+        if len(self.table) < _capacity(self.size + len(rows)):
+            old = np.ascontiguousarray(self.table[self.table[:, 0] >= 0])
+            self.table = np.full((_capacity(self.size + len(rows)), self.words), -1, np.int64)
             self.size = 0
             self._insert(old)
-        return self._insert(keys)
+        return self._insert(rows)
 
-    def _insert(self, keys: np.ndarray) -> np.ndarray:
-        _require(not len(keys) or int(keys.min()) >= 0, "KeySet: a negative key")
-        fresh = np.empty(len(keys), dtype=np.int64)
+    def _insert(self, rows: np.ndarray) -> np.ndarray:
+        fresh = np.empty(len(rows), dtype=np.int64)
         count = np.zeros(1, dtype=np.int64)
-        if len(keys):
+        if len(rows):
             _run(
                 self.lib.insert_keys(
-                    len(keys),
-                    keys.ctypes.data,
-                    self.table.ctypes.data,
-                    len(self.table),
-                    fresh.ctypes.data,
-                    count.ctypes.data,
+                    *(len(rows), self.words, rows.ctypes.data, self.table.ctypes.data),
+                    *(len(self.table), fresh.ctypes.data, count.ctypes.data),
                 )
             )
         self.size += int(count[0])
@@ -264,22 +316,18 @@ class KeySet:
 
 
 def key_counts(lib: Any, keys: np.ndarray) -> np.ndarray:
-    """The number of occurrences of each key among ``keys`` (non-negative int64)."""
-    keys = _int64(keys)
-    _require(not len(keys) or int(keys.min()) >= 0, "key_counts: a negative key")
-    cap = _capacity(len(keys))
-    table = np.full(cap, -1, dtype=np.int64)
+    """The number of occurrences of each key among ``keys`` ((k,) or (k, words), first ≥ 0)."""
+    rows = _key_rows(keys, "key_counts")
+    words = rows.shape[1]
+    cap = _capacity(len(rows))
+    table = np.full((cap, words), -1, dtype=np.int64)
     counts = np.zeros(cap, dtype=np.int64)
-    mult = np.empty(len(keys), dtype=np.int64)
-    if len(keys):
+    mult = np.empty(len(rows), dtype=np.int64)
+    if len(rows):
         _run(
             lib.key_counts(
-                len(keys),
-                keys.ctypes.data,
-                table.ctypes.data,
-                counts.ctypes.data,
-                cap,
-                mult.ctypes.data,
+                *(len(rows), words, rows.ctypes.data, table.ctypes.data, counts.ctypes.data),
+                *(cap, mult.ctypes.data),
             )
         )
     return mult
