@@ -231,3 +231,15 @@ def test_e_f_lambda_finds_the_truth() -> None:
         if f.size and np.min(np.abs(f - scenes.f[b]) / scenes.f[b]) < 1e-6:
             hits += 1
     assert hits >= 57
+
+
+def test_nine_point_f_lambda1_lambda2_finds_the_truth() -> None:
+    """One λ per camera (eq. (21)): l1 the right camera's (the scene's λ), l2 the left's."""
+    from tropdeg.experiments.scenes import distort
+
+    scenes = generate("noise-free", 60, seed=33, n_points=9)
+    lam2 = np.random.default_rng(33).uniform(-0.7, 0, 60)
+    pairs = scenes.pairs.copy()
+    pairs[:, :, 0, :] = distort(scenes.pairs[:, :, 0, :], lam2)
+    out = builtin_solver("Fl1l2").solve_batch(pairs)
+    assert _found(out, np.stack([scenes.lam, lam2], axis=1), 2) >= 0.9
