@@ -18,7 +18,8 @@ multiplicities and deg X (:func:`tropdeg.degree`, engine on the computed fan):
 * ``--baseline``: G(3,6) once more without the symmetry (about 380 s of gfan on an idle
   machine); its fan is compared with the one computed with the symmetry.
 
-The machine is shared: the load average is printed before and after, and the times move with it.
+The machine is shared: the load average is printed before and after, and the wall-clock
+times move with it; the CPU seconds (tropdeg and gfan together) move much less.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import argparse
 import dataclasses
 import json
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -47,6 +49,14 @@ def _load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min), {os.cpu_count()} cores"
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished children (gfan): on a shared machine
+    closer to what an idle one would take than the wall clock."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run_entry(label: str, model: Any) -> dict[str, Any]:
     """trop(X) of ``model`` in a fresh cache: times, f-vector, multiplicities, degree."""
     import tropdeg
@@ -54,9 +64,11 @@ def run_entry(label: str, model: Any) -> dict[str, Any]:
 
     with tempfile.TemporaryDirectory(prefix="tropdeg-bench-") as tmp:
         os.environ["TROPDEG_CACHE_DIR"] = tmp
+        cpu0 = _cpu()
         start = time.perf_counter()
         variety = tropical_variety(model, progress=lambda m: print(f"    {m}", flush=True))
         seconds = time.perf_counter() - start
+        cpu = _cpu() - cpu0
         t_deg = time.perf_counter()
         deg = tropdeg.degree(model).degree
         deg_seconds = time.perf_counter() - t_deg
@@ -64,6 +76,7 @@ def run_entry(label: str, model: Any) -> dict[str, Any]:
     row = {
         "entry": label,
         "seconds": round(seconds, 1),
+        "cpu_seconds": round(cpu, 1),
         "gfan": {
             c: s for c, s in zip(prov.get("commands", []), prov.get("seconds", []), strict=True)
         },
@@ -76,7 +89,8 @@ def run_entry(label: str, model: Any) -> dict[str, Any]:
         "fan": variety.fan,
     }
     print(
-        f"  {label}: {row['seconds']} s in all; f-vector {tuple(row['f_vector'])}; "
+        f"  {label}: {row['seconds']} s in all ({row['cpu_seconds']} s of CPU, tropdeg and "
+        f"gfan); f-vector {tuple(row['f_vector'])}; "
         f"multiplicities {row['multiplicities']}; degree {deg} ({deg_seconds:.1f} s); "
         f"group of order {row['symmetry_order']}",
         flush=True,
