@@ -19,6 +19,8 @@ from tropdeg.errors import ExperimentError, OutputError
 from tropdeg.experiments import report, runner, scenes
 from tropdeg.experiments.runner import Experiment
 
+pytest.importorskip("pyarrow")  # results files are parquet
+
 
 class StandIn:
     """Deterministic pseudo-solutions: 23 per instance from the null space of C."""
