@@ -243,3 +243,21 @@ def test_nine_point_f_lambda1_lambda2_finds_the_truth() -> None:
     pairs[:, :, 0, :] = distort(scenes.pairs[:, :, 0, :], lam2)
     out = builtin_solver("Fl1l2").solve_batch(pairs)
     assert _found(out, np.stack([scenes.lam, lam2], axis=1), 2) >= 0.9
+
+
+def test_six_point_e_lambda_finds_the_truth() -> None:
+    """E+λ (Example 2.2): both cameras calibrated and distorted by one λ."""
+    from tropdeg.experiments.scenes import distort
+
+    scenes = generate("noise-free", 40, seed=34, n_points=6)
+    pairs = scenes.pairs.copy()
+    pairs[:, :, 0, :] = distort(scenes.pairs[:, :, 0, :] / scenes.f[:, None, None], scenes.lam)
+    out = builtin_solver("El").solve_batch(pairs)
+    assert _found(out, scenes.lam[:, None], 1) >= 0.9
+    hits = 0
+    for b in range(40):
+        sol = out[b]
+        assert sol.E is not None
+        cos = [abs(np.vdot(sol.E[s], scenes.E[b])) for s in np.flatnonzero(sol.real)]
+        hits += bool(cos) and max(cos) > 1 - 1e-8
+    assert hits >= 36
