@@ -14,6 +14,7 @@ document of ``tropdeg experiment report``, with the rate and the machine) beside
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -25,6 +26,22 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _provenance(solver: str) -> dict[str, str]:
+    """The tropdeg commit and the solver template's SHA-256 at the end of the run."""
+    import hashlib
+    import subprocess
+
+    out: dict[str, str] = {}
+    with contextlib.suppress(OSError):
+        out["tropdeg_commit"] = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+        ).stdout.strip()
+    template = ROOT / "tropdeg" / "solvers" / "data" / f"{solver}.json"
+    if template.is_file():
+        out["solver_template_sha256"] = hashlib.sha256(template.read_bytes()).hexdigest()
+    return out
 
 
 def main() -> int:
@@ -80,6 +97,7 @@ def main() -> int:
             "workers": args.workers or os.cpu_count(),
             "scheduler": args.scheduler,
             "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.python_version()}",
+            **_provenance(exp.solver),
         }
         print(f"{name}: {done_here:,} scenes in {seconds:.1f} s = {rate:,.1f} scenes/s")
     summary_path = out.with_suffix(".json")
