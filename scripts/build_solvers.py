@@ -10,12 +10,13 @@ basis over Z/p): the same prime and seed give the same template.  Usage:
     python scripts/build_solvers.py --budget 300  # seconds of greedy row removal per action
     python scripts/build_solvers.py El --actions 1,8   # only these action variables
 
-The shipped templates were built with the defaults, except Fl1l2:
+The shipped templates were built with the defaults, except Fl1l2 and El:
 
     python scripts/build_solvers.py Fl1l2 --actions 1 --budget 60 --min-stability -3
+    python scripts/build_solvers.py El --actions 1 --budget 120 --min-stability -3
 
-(its 438×462 template is not minimal and is accurate only after the Gauss–Newton steps;
-see docs/solvers.md).
+(their 438×462 and 443×495 templates are not minimal and are accurate only after the
+Gauss–Newton steps; see docs/solvers.md).
 """
 
 from __future__ import annotations
