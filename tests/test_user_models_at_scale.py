@@ -218,3 +218,41 @@ def test_a_certificate_of_a_model_with_symmetry_checks(tmp_path, user_cache, cap
     capsys.readouterr()
     assert main(["check", str(cert)]) == 0
     assert "degree      5" in capsys.readouterr().out
+
+
+def test_the_face_lattice_filled_one_orbit_at_a_time_is_the_same():
+    """E's shipped fan, rebuilt without its face lattice, then filled by its group of order 72
+    (non-simplicial cones included): the same faces and facets, and valid facet normals."""
+    import numpy as np
+
+    from tropdeg.tropical.fan import Fan
+    from tropdeg.tropical.symmetry import parse_symmetry
+    from tropdeg.tropical.user_fan import prefill_by_symmetry
+
+    shipped = tropical_variety("E").fan
+    fresh = Fan.create(
+        shipped.ambient_dim,
+        shipped.rays,
+        shipped.lineality,
+        shipped.maximal_cones,
+        shipped.multiplicities,
+        shipped.convention,
+    )
+    data = _example("essential_user.json")
+    group = parse_symmetry(data["symmetry"], data["variables"])
+    assert prefill_by_symmetry(fresh, [g.images for g in group]) > 30_000
+    mine, theirs = fresh.face_lattice(), shipped.face_lattice()
+    for a, b in zip(mine.arrays, theirs.arrays, strict=True):
+        assert np.array_equal(a.rays, b.rays) and np.array_equal(a.facets, b.facets)
+        assert np.array_equal(a.basis, b.basis)
+    rays = np.array(fresh.rays)
+    for j in range(1, len(mine.arrays)):
+        lvl, below = mine.arrays[j], mine.arrays[j - 1]
+        for i in range(len(lvl)):
+            face = {int(x) for x in lvl.rays[i] if x >= 0}
+            for p, f in enumerate(x for x in lvl.facets[i] if x >= 0):
+                facet = {int(x) for x in below.rays[f] if x >= 0}
+                values = rays[sorted(face)] @ lvl.normals[i, p]
+                on = dict(zip(sorted(face), values, strict=True))
+                assert all(on[r] == 0 for r in facet) and all(on[r] > 0 for r in face - facet)
+    fresh.check_balanced()

@@ -28,7 +28,7 @@ import hashlib
 import json
 import re
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -214,6 +214,88 @@ def traverse(
     if group is None:
         prov["symmetry"] = {"generators": [], "order": 1}
     return runs, prov
+
+
+# --------------------------------------------------------------------------- the face lattice
+
+
+def prefill_by_symmetry(fan: Fan, permutations: Sequence[Sequence[int]]) -> int:
+    """Fill the fan's memo of facets and annihilators one orbit at a time.
+
+    The face lattice (:meth:`Fan.face_lattice`) needs, for every face, its facets (with
+    inward normals, for a non-simplicial face) and the integer annihilator of its span.  A
+    permutation g of the coordinates that maps trop(X) to itself (the permutation part of a
+    verified symmetry) maps a face with rays R to the face with rays g(R), its annihilator
+    basis y to g.y and its facet normals h to g.h, since (g.y).(g.v) = y.v.  So each is
+    computed once per orbit and moved to the rest of the orbit.  Returns the number of faces
+    filled; 0 (nothing done) if a permuted ray is not a ray of the fan, which a verified
+    symmetry rules out.
+    """
+    from tropdeg.tropical.fan import _reducer
+
+    n = fan.ambient_dim
+    reduce = _reducer(n, [list(v) for v in fan.lineality])
+    index = {reduce(r): i for i, r in enumerate(fan.rays)}
+
+    def act(g: Sequence[int], v: Sequence[int]) -> tuple[int, ...]:
+        out = [0] * n
+        for c in range(n):
+            out[g[c]] = v[c]
+        return tuple(out)
+
+    # the generators' actions on the rays; the group's by composing them (g after h)
+    gens: list[tuple[tuple[int, ...], tuple[int, ...]]] = []
+    for p in permutations:
+        image = [index.get(reduce(act(p, r))) for r in fan.rays]
+        if any(i is None for i in image):
+            return 0
+        gens.append((tuple(p), tuple(int(i) for i in image if i is not None)))
+    identity = (tuple(range(n)), tuple(range(len(fan.rays))))
+    elements = {identity[0]: identity[1]}
+    frontier = [identity]
+    while frontier:
+        nxt = []
+        for h, hr in frontier:
+            for g, gr in gens:
+                gh = tuple(g[h[i]] for i in range(n))
+                if gh not in elements:
+                    elements[gh] = tuple(gr[hr[i]] for i in range(len(hr)))
+                    nxt.append((gh, elements[gh]))
+        frontier = nxt
+    group = list(elements)
+    ray_maps = [elements[g] for g in group]
+    top = fan.dim - fan.lineality_dim
+    facets_memo, kernels = fan.memo.facets, fan.memo.kernels
+    filled = 0
+    level = sorted(set(fan.maximal_cones))
+    for j in range(top, 0, -1):
+        below: set[tuple[int, ...]] = set()
+        for rays in level:
+            if len(rays) == j:
+                facet_sets = [tuple(r for r in rays if r != x) for x in rays]
+            else:
+                if rays not in facets_memo:
+                    facets = fan.facets_of(rays)
+                    for g, rm in zip(group, ray_maps, strict=True):
+                        key = tuple(sorted(rm[i] for i in rays))
+                        if key not in facets_memo:
+                            facets_memo[key] = tuple(
+                                sorted(
+                                    (tuple(sorted(rm[i] for i in f)), act(g, h)) for f, h in facets
+                                )
+                            )
+                facet_sets = [f for f, _ in facets_memo[rays]]
+            below.update(facet_sets)
+        for f in below:
+            if f not in kernels:
+                basis = fan.annihilator(f)
+                for g, rm in zip(group, ray_maps, strict=True):
+                    key = tuple(sorted(rm[i] for i in f))
+                    if key not in kernels:
+                        kernels[key] = tuple(act(g, y) for y in basis)
+                        filled += 1
+        level = sorted(below)
+    return filled
 
 
 # --------------------------------------------------------------------------- comparing fans

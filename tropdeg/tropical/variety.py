@@ -258,6 +258,8 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
     checks["pure"] = "yes (gfan PURE 1)"
     fan = Fan.from_gfan_text(text, Convention.MAX)
     say(f"  {len(fan.maximal_cones)} maximal cones; checking balancing and caching ...")
+    if checked.symmetry is not None:  # facets and annihilators once per orbit (issue 14)
+        user_fan.prefill_by_symmetry(fan, [g.images for g in checked.symmetry.generators])
     fan.face_lattice()  # once: the min-convention copy below and write_fan reuse it
     stabilizer = stabilizer_of_model(model)
     checks["hilbert"] = _check_hilbert(model, fan, stabilizer)
