@@ -160,8 +160,13 @@ def _without_symmetry(tmp_path):
 
 def test_timeout_stops_gfan_and_caches_nothing(tmp_path, user_cache, capsys):
     path = _without_symmetry(tmp_path)  # its traversal takes minutes
+    from tropdeg.backends import process
+
     start = time.monotonic()
-    assert main(["fan", "--ideal", str(path), "--timeout", "3"]) == 2
+    try:
+        assert main(["fan", "--ideal", str(path), "--timeout", "3"]) == 2
+    finally:
+        process.set_default_timeout(None)  # --timeout holds for the rest of the process
     assert time.monotonic() - start < 60
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("tropdeg: error:") and "timed out after 3 s" in err[-1]
