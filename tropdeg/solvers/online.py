@@ -291,6 +291,16 @@ class Template:
         """
         batch = kernel.shape[0]
         s = len(self.rows)
+        # a chunk of instances whose templates take about 16 MB, so that they stay in cache
+        chunk = max(1, int(2e6 // (s * self.shape[1])))
+        if batch > chunk:
+            parts = [
+                self.solve_kernels(kernel[a : a + chunk], method) for a in range(0, batch, chunk)
+            ]
+            return (
+                np.concatenate([m for m, _ in parts], axis=0),
+                np.concatenate([f for _, f in parts], axis=0),
+            )
         nb = len(self.basis)
         coefs = np.concatenate(self.expander.expand(kernel), axis=1)
         pos, src = self._fill
