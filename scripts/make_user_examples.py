@@ -57,10 +57,11 @@ def plucker_relations(k: int, n: int) -> tuple[list[str], list[str]]:
                 a, sa = _sort_sign([*small, j])
                 if sa == 0:
                     continue
-                b = big[:pos] + big[pos + 1 :]
-                key = tuple(sorted((index[a], index[b])))
+                rest = big[:pos] + big[pos + 1 :]
+                lo, hi = sorted((index[a], index[rest]))
+                key = (lo, hi)
                 sign = sa * (-1) ** pos
-                rel[key] = rel.get(key, Fraction(0)) + sign  # type: ignore[index]
+                rel[key] = rel.get(key, Fraction(0)) + sign
             rel = {m: c for m, c in rel.items() if c}
             if rel:
                 rows.append(rel)
@@ -70,10 +71,10 @@ def plucker_relations(k: int, n: int) -> tuple[list[str], list[str]]:
     kept: list[dict[tuple[int, int], Fraction]] = []
     for rel in rows:
         r = dict(rel)
-        for piv, b in zip(pivots, basis, strict=True):
+        for piv, row in zip(pivots, basis, strict=True):
             if piv in r:
-                c = r[piv] / b[piv]
-                for m, v in b.items():
+                c = r[piv] / row[piv]
+                for m, v in row.items():
                     r[m] = r.get(m, Fraction(0)) - c * v
                     if not r[m]:
                         del r[m]

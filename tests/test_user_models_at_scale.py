@@ -144,7 +144,7 @@ def test_a_cached_fan_is_not_served_for_another_symmetry(tmp_path, user_cache, c
 
 
 def test_progress_reads_gfan_log_lines():
-    said = []
+    said: list[str] = []
     progress = Progress(said.append, orbits=False, every=0.0)
     progress("Saturating with respect to variable 0.")
     progress("Boundary edges in bipartite graph: 3, Completed ridges: 7, Completed facets: 5, X")
