@@ -4,7 +4,7 @@
 Each built-in problem of ``tropdeg.solvers.builtin`` is rebuilt from its model and
 configuration by the generator of ``tropdeg.solvers.template`` (Macaulay2 for the quotient
 basis over Z/p): the same prime and seed give the same template wherever the greedy row
-removal completes within its time budget (it did for all but El).  Usage:
+removal completes within its time budget (it did for every shipped one).  Usage:
 
     python scripts/build_solvers.py               # all
     python scripts/build_solvers.py fEl fEf       # some

@@ -434,6 +434,7 @@ def _build_for_action(
     max_degree: int,
     budget: float,
     log: Callable[[str], None],
+    prereduce: bool = True,
 ) -> dict[str, Any] | None:
     bset = set(basis)
     unit = tuple(1 if i == action else 0 for i in range(n))
@@ -467,11 +468,12 @@ def _build_for_action(
             key=lambda r: (-(sum(rows[r][1]) + degrees[rows[r][0]]), -sum(rows[r][1]), r),
         )
         deadline = time.monotonic() + budget
-        # one exact elimination first: the same row space from the low-degree rows
-        keep = _independent_rows(mac, keep, prefer=order[::-1])
-        keep = _prune_lonely(mac, keep)
-        if not mac.feasible(keep):
-            keep = np.ones(len(rows), dtype=bool)
+        if prereduce:
+            # one exact elimination first: the same row space from the low-degree rows
+            keep = _independent_rows(mac, keep, prefer=order[::-1])
+            keep = _prune_lonely(mac, keep)
+            if not mac.feasible(keep):
+                keep = np.ones(len(rows), dtype=bool)
         keep = _greedy(mac, keep, order, deadline)
         keep = _independent_rows(mac, keep)
         kept_rows, e_cols, e_rank = _template_from_rows(mac, keep)
@@ -505,6 +507,7 @@ def build_template(
     budget: float = 120.0,
     log: Callable[[str], None] | None = None,
     min_stability: float = -5.0,
+    prereduce: bool = True,
 ) -> Any:
     """Generate the elimination template of ``problem`` (Section 5.1); see the module doc.
 
@@ -529,7 +532,7 @@ def build_template(
         )
     candidates = []
     for a in actions if actions is not None else range(n):
-        res = _build_for_action(polys, degrees, basis, a, n, p, max_degree, budget, say)
+        res = _build_for_action(polys, degrees, basis, a, n, p, max_degree, budget, say, prereduce)
         if res is None:
             continue
         tpl = Template.from_generator(
@@ -545,6 +548,7 @@ def build_template(
                 "expanded_degree": res["degree"],
                 "expanded_shape": res["expanded_shape"],
                 "greedy_complete": res["complete"],
+                "prereduce": prereduce,
                 "monomial_order": "grevlex",
                 "basis_from": "Macaulay2 basis(R/I) over ZZ/p",
             },
