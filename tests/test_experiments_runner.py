@@ -326,3 +326,17 @@ def test_cli_run_and_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert out.read_bytes() == before
     code, _, err = _cli(["experiment", "report", str(tmp_path / "none.parquet")], capsys)
     assert code == 2 and "no results file" in err
+
+
+def test_manifests_round_trip_and_old_files_aim_at_the_centre() -> None:
+    cube = small()
+    assert runner.experiment_of(cube.manifest()) == cube
+    assert cube.manifest()["experiment"]["aim"] == "cube"
+    centre = small(aim="centre")
+    old = centre.manifest()
+    assert "aim" not in old["experiment"]  # as files written before aim existed
+    assert runner.experiment_of(old) == centre
+    assert "grid_bits" not in old["experiment"]
+    assert small(certify=True).manifest()["experiment"]["grid_bits"] == 12
+    with pytest.raises(ExperimentError, match="aim"):
+        small(aim="sky")
