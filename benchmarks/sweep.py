@@ -13,10 +13,10 @@ in one of three shapes:
 * ``segments`` — one parameter, initial segments u_i = {0, .., k_i} (eq. (10)), each k_i zero
   with probability 1/2, else uniform in 1..max (the shape of the paper's one-parameter
   families, up to 9·31 = 279 rows);
-* ``axes`` — r parameters, each coordinate distorted along the parameters it draws, with an
-  initial segment {0, e_j, .., k·e_j} per drawn parameter j (the shape of the radial models of
-  Tables 1-3, with k up to 30 but at most 3 drawn per coordinate);
-* ``sets`` — r parameters, u_i = {0} ∪ (0-3 random exponent vectors in [0, max]^r), and with
+* ``axes`` — r parameters, each distorting one coordinate (two with probability 1/3) by an
+  initial segment {0, e_j, .., k·e_j}, k uniform in 1..max (the shape of the radial models of
+  Tables 1-3, whose sets are unions of such segments);
+* ``sets`` — r parameters, u_i = {0} ∪ (0-2 random exponent vectors in [0, max]^r), and with
   probability 1/4 every set shifted by one random vector (the degree is shift-invariant).
 
 A configuration whose X_[u] has dimension less than dim X + r (DimensionError: a user error,
@@ -43,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import tropdeg
 from tropdeg.engine import native
-from tropdeg.errors import DimensionError
+from tropdeg.errors import DimensionError, InternalError
 from tropdeg.models.config import Configuration
 from tropdeg.tropical.variety import tropical_variety
 
@@ -70,14 +70,14 @@ def random_configuration(
     if shape == "axes":
         axes: list[set[tuple[int, ...]]] = [{zero} for _ in range(n)]
         for j in range(r):
-            for i in rng.sample(range(n), rng.randint(1, 2)):
+            for i in rng.sample(range(n), 2 if rng.random() < 1 / 3 else 1):
                 for k in range(1, rng.randint(1, max_exponent) + 1):
                     axes[i].add(tuple(k if c == j else 0 for c in range(r)))
         out = [tuple(sorted(vecs)) for vecs in axes]
     else:
         for _ in range(n):
             vecs = {zero}
-            for _ in range(rng.randint(0, 3)):
+            for _ in range(rng.randint(0, 2)):
                 vecs.add(tuple(rng.randint(0, max_exponent) for _ in range(r)))
             out.append(tuple(sorted(vecs)))
         if rng.random() < 0.25:
@@ -125,14 +125,21 @@ def main() -> int:
     shapes: Counter[str] = Counter()
     engines: Counter[str] = Counter()
     fallbacks: Counter[str] = Counter()
+    internal: Counter[str] = Counter()
     examples: dict[str, str] = {}
     redraws = checked = max_rows = 0
     sweep_start = time.perf_counter()
     for i in range(args.count):
         model = models[i % len(models)]
         t0 = time.perf_counter()
-        shape, config, result, again = draw(model, coordinates[model], rng, args.max_exponent)
-        seconds[model] += time.perf_counter() - t0
+        try:
+            shape, config, result, again = draw(model, coordinates[model], rng, args.max_exponent)
+        except InternalError as exc:  # a bug: reported, and the sweep fails
+            internal[str(exc)] += 1
+            examples.setdefault(str(exc), model)
+            continue
+        finally:
+            seconds[model] += time.perf_counter() - t0
         per_model[model] += 1
         shapes[shape] += 1
         redraws += again
@@ -169,12 +176,15 @@ def main() -> int:
     print(f"fallbacks: {sum(fallbacks.values())}")
     for reason, k in fallbacks.most_common():
         print(f"  {k:5}  {reason}   e.g. {examples[reason]}")
+    print(f"internal errors: {sum(internal.values())}")
+    for reason, k in internal.most_common():
+        print(f"  {k:5}  {reason}   ({examples[reason]})")
     if checked:
         print(f"second translate agreed on {checked} configurations")
     print(f"total: {total:.2f} s")
     for m in models:
         print(f"  {m:4} {per_model[m]:5} configurations  {seconds[m]:8.2f} s")
-    return 0
+    return 1 if internal else 0
 
 
 if __name__ == "__main__":

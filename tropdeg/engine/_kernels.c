@@ -74,8 +74,9 @@ int ratio_test(int64_t k, int64_t d, int64_t rows, const int64_t *slack, int64_t
  * those entries are computed, in the single scratch row delta_out; with full != 0 all of
  * delta, in delta_out + w*width.  With small != 0 the caller guarantees max|rho| * (max c + m *
  * max|state[:, 1:]|) < 2^62, so that int64 arithmetic is exact; otherwise every entry is
- * accumulated in 128 bits (each product of two int64 is below 2^126, and m < 2^20 of them
- * cannot overflow) and must fit (|delta| < 2^62), or OVERFLOW is returned. */
+ * accumulated in 128 bits and must fit (|delta| < 2^62), or OVERFLOW is returned.  Each of the
+ * m + 1 products is below max|rho| * 2^63, and the caller guarantees max|rho| * (m + 1) < 2^60,
+ * so the sum cannot overflow. */
 int enter_walks(int64_t nw, int64_t rows, int64_t width, int64_t m, int64_t n,
                 const int64_t *pt, const int64_t *ray, const int64_t *scale,
                 const int64_t *state, int64_t s_item, int64_t s_dir, const int64_t *rays,

@@ -89,8 +89,11 @@ skipped. Conversely a remaining walk ends in relint G: had it left G through a f
 at x' in relint F' (generic ξ) where the m − 1 rows T are independent on span(F') × R^r (the
 edge is transversal to F'), x' would be a point of V(F') with the tie set T. The relint test of
 the entered vertices is kept only as a check of this (and for walls, NotGenericBatch).
-Vertices are deduplicated per face by an int64 key, face·2^R + bitmask(T) (or the sorted tie
-set when that does not fit in 62 bits).
+Vertices are deduplicated per face by a key of (face, T): one int64 face·2^R + bitmask(T) when
+that fits in 62 bits for every face of the fan, else the face and the bitmask of T in words of
+62 bits.  The width is fixed once per count: were it chosen per call (by the largest face in
+the call, as it once was), one vertex could get two keys, be kept twice in V(F), and with its
+through-edge partner make its (G, T) occur three times.
 """
 
 from __future__ import annotations
@@ -481,10 +484,10 @@ class Engine:
         words = self.key_words
         if not len(faces):
             return np.zeros((0,) if words == 1 else (0, words), dtype=Int)
-        bit = np.left_shift(np.int64(1), ties % KEY_BITS)
-        if words == 1:
-            mask = np.bitwise_or.reduce(bit, axis=1)
+        if words == 1:  # every tie t < R ≤ 62
+            mask = np.bitwise_or.reduce(np.left_shift(np.int64(1), ties), axis=1)
             return (faces << self.rows) | (mask if which is None else mask[which])
+        bit = np.left_shift(np.int64(1), ties % KEY_BITS)
         word = ties // KEY_BITS
         masks = np.zeros((len(ties), words - 1), dtype=Int)
         rows = np.arange(len(ties))
@@ -720,6 +723,8 @@ class Engine:
         # Python integers (numpy), and only a δ of 2^62 or more is a capacity limit
         b_psi = points.scale_bound + m_f * points.dir_bound
         small = _fits((n, b_psi, lvl.rays_bound))
+        if not small and lvl.rays_bound * (m_f + 1) >= 2**60:  # what 128 bits need (C)
+            raise CapacityLimit("a ray of the fan has entries too large for 128-bit walks")
         b_big = points.bound
         lib = native.library()
         pt_w = pt_all[single]
