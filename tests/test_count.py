@@ -15,7 +15,7 @@ from tropdeg.cli import main
 from tropdeg.degree import random_translate
 from tropdeg.engine import batched
 from tropdeg.engine.count import ENGINES, FallbackWarning, count
-from tropdeg.errors import CapacityLimit, InternalError, MethodError
+from tropdeg.errors import CapacityLimit, DimensionError, InternalError, MethodError
 from tropdeg.models.config import radial
 from tropdeg.tropical.variety import tropical_variety
 
@@ -127,3 +127,17 @@ def test_a_bug_shows_its_traceback_with_debug(broken_invariant, capsys):
 def test_an_internal_error_is_not_a_user_error():
     assert not issubclass(InternalError, tropdeg.TropdegError)
     assert not issubclass(CapacityLimit, tropdeg.TropdegError)
+
+
+def test_a_dimension_drop_is_the_same_user_error_in_every_engine():
+    """F with every set {(0, 3), (1, 3)}: Φ is not injective on lineality × R^2 (found by the
+    engine's review); both engines say DimensionError, not an internal error."""
+    variables = tropdeg.builtin_model("F").variables
+    config = tropdeg.parse_configuration(
+        {"parameters": ["a", "b"], "sets": {x: [[0, 3], [1, 3]] for x in variables}}, variables
+    )
+    fan = tropical_variety("F").fan
+    xi = random_translate(config, random.Random(1))
+    for engine in ENGINES:
+        with pytest.raises(DimensionError):
+            count(fan, config, xi, engine=engine)

@@ -101,7 +101,10 @@ def _count_batched(
     problem = Problem(fan, config, xi)
     bottom = fan.face_lattice().face(0, 0)
     emb = problem.embedding(bottom)
-    start, _ = first_vertex(problem, problem.phi * emb, emb)
+    a_bottom = problem.phi * emb
+    if a_bottom.rank() != emb.ncols():  # not injective on lineality × R^r: on no cone
+        raise dimension_error(config)
+    start, _ = first_vertex(problem, a_bottom, emb)
     try:
         found = engine.run(start, progress)
     except batched.NotGenericBatch as exc:
