@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import shlex
 import sys
 import traceback
@@ -62,8 +63,20 @@ def _show_warning(
     print(f"tropdeg: warning: {message}", file=sys.stderr)
 
 
+def _one_blas_thread() -> None:
+    """One BLAS thread unless the user chose otherwise (before numpy is first imported).
+
+    tropdeg's numpy work is exact integer arithmetic and batches of small matrices, and its
+    sweeps and experiments run in several processes: BLAS threads would only oversubscribe the
+    cores, and starting them doubles the time to import numpy (55 -> 110 ms here).
+    """
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    _one_blas_thread()
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.showwarning = _show_warning
