@@ -3,9 +3,9 @@
 The ``$ tropdeg ...`` lines of its ``console`` blocks and its ``python`` blocks run in a *base
 install* (a fresh virtual environment with ``pip install .``: the core dependencies only, and
 no gfan or Macaulay2 on the way), in a folder that holds a copy of ``examples/``.  A line whose
-comment says ``needs gfan`` or ``needs Macaulay2`` runs in the test environment instead, where
-the tools are installed.  Lines run in order, so a certificate written by one is checked by a
-later one.
+comment says ``needs gfan``, ``needs Macaulay2`` or ``needs [experiments]`` (an extra) runs in
+the test environment instead, where the tools and extras are installed.  Lines run in order,
+so a certificate written by one is checked by a later one.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
-TOOLS = {"gfan": "gfan", "macaulay2": "M2"}
 
 
 def _blocks(language: str) -> list[str]:
@@ -32,14 +31,15 @@ def _blocks(language: str) -> list[str]:
 
 
 def readme_commands() -> list[tuple[list[str], frozenset[str]]]:
-    """(argv after ``tropdeg``, the tools that its comment says it needs), in README order."""
+    """(argv after ``tropdeg``, what its comment says it needs beyond a base install)."""
     out = []
     for block in _blocks("console"):
         for line in block.splitlines():
             if not line.startswith("$ tropdeg"):
                 continue
             command, _, comment = line[2:].partition("#")
-            needs = frozenset(t for t in TOOLS if re.search(rf"needs.*{t}", comment, re.I))
+            found = re.search(r"needs (.*)", comment)
+            needs = frozenset(found.group(1).replace(",", " ").split()) if found else frozenset()
             out.append((shlex.split(command)[1:], needs))
     return out
 
