@@ -26,7 +26,7 @@ from tropdeg.cli.common import stdout_error
 from tropdeg.errors import TropdegError
 
 # The command modules, in the order of ``tropdeg --help``.
-COMMAND_MODULES = ("degree", "fan", "config", "chambers", "ideal", "experiments", "solvers")
+COMMAND_MODULES = ("degree", "fan", "config", "chambers", "ideal", "solvers", "experiments")
 
 ISSUES = "please report it with this command line"
 
