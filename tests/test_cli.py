@@ -251,3 +251,24 @@ def test_landscape_rejects_a_bad_interval(capsys):
     argv = ["landscape", "--model", "G", "--family", "examples/family_cameras.json", "--p", "4:0"]
     assert main(argv) == 2
     assert "empty" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["degree"],
+        ["fan"],
+        ["ideal"],
+        ["chow"],
+        ["landscape"],
+        ["solver", "build"],
+        ["experiment", "realroots"],
+    ],
+    ids=" ".join,
+)
+def test_every_command_that_runs_a_tool_has_a_timeout(command, capsys):
+    """gfan, Macaulay2 (degree, fan, ideal, chow, landscape, solver build) and msolve
+    (experiment realroots --certify) runs are each limited by --timeout."""
+    with pytest.raises(SystemExit):
+        main([*command, "--help"])
+    assert "--timeout SECONDS" in capsys.readouterr().out

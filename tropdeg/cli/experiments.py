@@ -74,6 +74,14 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         help="also count real roots exactly with msolve (about 1.5 s per scene)",
     )
     q.add_argument(
+        "--timeout",
+        metavar="SECONDS",
+        type=float,
+        default=120.0,
+        help="with --certify: time limit of each msolve run (default 120); a run that takes "
+        "longer is killed and the scene is marked as a failed certification",
+    )
+    q.add_argument(
         "--aim",
         default="cube",
         help="where the cameras point: cube (default; the optical axes through random "
@@ -140,6 +148,7 @@ def cmd_realroots(args: argparse.Namespace) -> int:
         chunk_size=chunk,
         sigma=args.sigma,
         certify=args.certify,
+        msolve_timeout=args.timeout,
         refine=args.refine,
         aim=args.aim,
         grid_bits=args.grid_bits,

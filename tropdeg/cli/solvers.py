@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tropdeg.cli.common import CAMERA_MODELS_HELP, command, emit
+from tropdeg.cli.common import CAMERA_MODELS_HELP, add_timeout, apply_timeout, command, emit
 
 EPILOG_BUILD = """examples:
   tropdeg solver build --model Gp --u examples/table1_v.json --out my_solver.json
@@ -59,6 +59,7 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
     build.add_argument("--model", required=True, help=CAMERA_MODELS_HELP)
     build.add_argument("--u", metavar="FILE", type=Path, help="distortion configuration")
     build.add_argument("--out", metavar="FILE", type=Path, required=True, help="template file")
+    add_timeout(build)
     build.add_argument("--name", default=None, help="the solver's name (default: model_[u])")
     build.add_argument("--seed", type=int, default=0, help="seed of the random instance")
     build.add_argument(
@@ -103,6 +104,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     from tropdeg.solvers.template import build_template, problem_from_model
 
     check_output(args.out, "template file")
+    apply_timeout(args)
     start = time.monotonic()
     config = None
     if args.u is not None:
