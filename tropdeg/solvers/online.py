@@ -224,12 +224,12 @@ class Template:
 
     @cached_property
     def _fill(self) -> tuple[np.ndarray, np.ndarray]:
-        """Flat positions in the template and flat sources in the coefficient vector."""
+        """Flat positions in the template, stored column by column (the transpose of the C
+        array, as LAPACK wants it), and flat sources in the coefficient vector."""
         columns = list(self.excessive) + list(self.reducible) + list(self.basis)
         index = {m: j for j, m in enumerate(columns)}
         offsets = np.cumsum([0] + [len(s) for s in self.expander.slots])
         where = {g: a for a, g in enumerate(self.used)}
-        width = len(columns)
         pos, src = [], []
         for r, (g, mu) in enumerate(self.rows):
             i = where[g]
@@ -237,7 +237,7 @@ class Template:
                 m = tuple(x + y for x, y in zip(mu, alpha, strict=True))
                 j = index.get(m)
                 if j is not None:
-                    pos.append(r * width + j)
+                    pos.append(j * len(self.rows) + r)
                     src.append(int(offsets[i]) + a)
         return np.array(pos, dtype=np.intp), np.array(src, dtype=np.intp)
 
@@ -306,9 +306,10 @@ class Template:
         pos, src = self._fill
         dtype = np.result_type(kernel.dtype, np.float64)
         width = self.shape[1]
-        t = np.zeros((batch, s * width), dtype=dtype)
-        t[:, pos] = coefs[:, src]
-        t = t.reshape(batch, s, width)
+        tf = np.zeros((batch, width * s), dtype=dtype)
+        tf[:, pos] = coefs[:, src]
+        tf = tf.reshape(batch, width, s)
+        t = np.swapaxes(tf, 1, 2)
         failed = np.zeros(batch, dtype=bool)
         nr = len(self.reducible)
         if self.e_rank >= 0:
@@ -324,16 +325,19 @@ class Template:
             lead, rhs = w[:, :, :nr], w[:, :, nr:]
         else:
             lead, rhs = t[:, :, :s], t[:, :, s:]
-        try:
-            z = np.linalg.solve(lead, rhs)
-        except np.linalg.LinAlgError:
-            z = np.full((batch, lead.shape[1], nb), np.nan, dtype=dtype)
-            for b in range(batch):
-                try:
-                    z[b] = np.linalg.solve(lead[b], rhs[b])
-                except np.linalg.LinAlgError:
-                    failed[b] = True
-        zr = z[:, z.shape[1] - nr :, :]
+        if self.e_rank < 0 and method != "qr" and s >= LU_ROWS:
+            zr = _lu_reducible(tf, s, nr, failed)
+        else:
+            try:
+                z = np.linalg.solve(lead, rhs)
+            except np.linalg.LinAlgError:
+                z = np.full((batch, lead.shape[1], nb), np.nan, dtype=dtype)
+                for b in range(batch):
+                    try:
+                        z[b] = np.linalg.solve(lead[b], rhs[b])
+                    except np.linalg.LinAlgError:
+                        failed[b] = True
+            zr = z[:, z.shape[1] - nr :, :]
         bj, bi, rj, rq = self._action
         m_act = np.zeros((batch, nb, nb), dtype=dtype)
         m_act[:, bi, bj] = 1.0
@@ -355,6 +359,41 @@ class Template:
         failed |= bad
         m[failed] = np.nan
         return m, failed
+
+
+LU_ROWS = 40
+"""From this many template rows on, the leading block is eliminated by one LAPACK getrf per
+instance on [A_E A_R | A_B] (see :func:`_lu_reducible`); below it, by stacked solves."""
+
+
+def _lu_reducible(tf: np.ndarray, s: int, nr: int, failed: np.ndarray) -> np.ndarray:
+    """The last |R| rows of Z = [A_E A_R]⁻¹ A_B for transposed templates tf (B, s + |B|, s).
+
+    One LU with partial pivoting of the whole s × (s + |B|) template (LAPACK getrf): its
+    leading s × s part is the LU of [A_E A_R], with the same pivots as a solve of the
+    leading block, and its last |B| columns are L⁻¹ P A_B.  Only the last |R| rows of Z are
+    needed; they are U₂₂⁻¹ (L⁻¹ P A_B)₂ with U₂₂ the trailing |R| × |R| block of U (getrs
+    would back-substitute all s rows).  Sets ``failed`` where a pivot is exactly zero.
+    """
+    from scipy.linalg import get_lapack_funcs
+
+    batch = tf.shape[0]
+    getrf, trtrs = get_lapack_funcs(("getrf", "trtrs"), (tf,))
+    nb = tf.shape[1] - s
+    zr = np.full((batch, nr, nb), np.nan, dtype=tf.dtype)
+    lo = s - nr
+    # tf[b].T is the template in Fortran order: getrf factors it in place, without a copy
+    for b in range(batch):
+        lu, _, info = getrf(tf[b].T, overwrite_a=1)
+        if info != 0:
+            failed[b] = True
+            continue
+        z, info = trtrs(lu[lo:s, lo:s], lu[lo:s, s:])
+        if info != 0:
+            failed[b] = True
+            continue
+        zr[b] = z
+    return zr
 
 
 def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 2) -> np.ndarray:
