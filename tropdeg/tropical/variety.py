@@ -168,17 +168,44 @@ def check_vanishing(model: Model, fan: Fan, source: str) -> None:
     ⟨w, m⟩ over the monomials m of each equation is attained at least twice.  A cheap necessary
     condition that a fan copied from another model fails (CacheError).
     """
-    polys = [list(p.monoms()) for p in model.sympy_polys()]
+    import numpy as np
+
+    n = fan.ambient_dim
+    from tropdeg.backends.polytext import parse  # the model's own parser; no sympy needed
+
+    polys = [
+        np.array([m for m, c in parse(eq, model.variables).items() if c], dtype=object).reshape(
+            -1, n
+        )
+        for eq in model.equations
+    ]
+    degree = max((int(abs(m).sum(axis=1).max()) for m in polys if len(m)), default=1)
+    largest_ray = max((abs(x) for r in fan.rays for x in r), default=0)
+    width = max((len(c) for c in fan.maximal_cones), default=0)
+    # exact in int64 when every <w, m> is below 2^62 in absolute value, else in Python ints
+    kind: Any = np.int64 if largest_ray * width * max(degree, 1) < 2**62 else object
+    # the interior points, one row per maximal cone: the sums of its rays (a zero row pads)
+    rays = np.zeros((len(fan.rays) + 1, n), dtype=kind)
+    rays[:-1] = np.array(fan.rays, dtype=kind).reshape(len(fan.rays), n)
+    index = np.full((len(fan.maximal_cones), width), len(fan.rays))
     for k, cone in enumerate(fan.maximal_cones):
-        w = [sum(fan.rays[i][j] for i in cone) for j in range(fan.ambient_dim)]
-        for monoms in polys:
-            values = sorted(sum(a * b for a, b in zip(w, m, strict=True)) for m in monoms)
-            if len(values) < 2 or values[0] != values[1]:
-                raise CacheError(
-                    f"fan {source} is not the tropical variety of model {model.name!r}: an "
-                    f"equation does not vanish tropically on its maximal cone {k}; delete the "
-                    "file and rerun the command"
-                )
+        index[k, : len(cone)] = cone
+    w = rays[index].sum(axis=1)
+    polys = [m.astype(kind) for m in polys]
+    for monoms in polys:
+        values = w @ monoms.T  # (cones, terms): <w, m>
+        if monoms.shape[0] < 2:
+            attained_twice = np.zeros(len(w), dtype=bool)
+        else:
+            low = values.min(axis=1)
+            attained_twice = (values == low[:, None]).sum(axis=1) >= 2
+        if not attained_twice.all():
+            k = int(np.argmin(attained_twice))
+            raise CacheError(
+                f"fan {source} is not the tropical variety of model {model.name!r}: an "
+                f"equation does not vanish tropically on its maximal cone {k}; delete the "
+                "file and rerun the command"
+            )
 
 
 def _misses_torus(model: Model) -> ModelError:
