@@ -23,8 +23,9 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from itertools import combinations
+from itertools import combinations, repeat
 from math import gcd
+from operator import neg
 from typing import Any
 
 import numpy as np
@@ -95,24 +96,27 @@ class Fan:
         n = self.ambient_dim
         if n < 1:
             raise FanError(f"fan ambient dimension must be positive, got {n}")
+        # the loops run in C (map), as a cached fan has thousands of cones
         for name, vectors in (("ray", self.rays), ("lineality vector", self.lineality)):
             for v in vectors:
-                if len(v) != n or not all(isinstance(x, int) for x in v):
+                if len(v) != n or not all(map(isinstance, v, repeat(int))):
                     raise FanError(f"{name} {v} is not an integer vector of length {n}")
         if len(self.multiplicities) != len(self.maximal_cones):
             raise FanError(
                 f"{len(self.maximal_cones)} maximal cones but "
                 f"{len(self.multiplicities)} multiplicities"
             )
-        for m in self.multiplicities:
-            if not isinstance(m, int) or m <= 0:
-                raise FanError(f"multiplicity {m!r} is not a positive integer")
-        n_rays = len(self.rays)
-        for cone in self.maximal_cones:
-            if cone and not (min(cone) >= 0 and max(cone) < n_rays):
-                raise FanError(f"cone {cone} refers to a ray index out of range")
+        mults = self.multiplicities
+        if not all(map(isinstance, mults, repeat(int))) or (mults and min(mults) <= 0):
+            bad = next(m for m in mults if not isinstance(m, int) or m <= 0)
+            raise FanError(f"multiplicity {bad!r} is not a positive integer")
         if not self.maximal_cones:
             raise FanError("a fan needs at least one maximal cone")
+        n_rays = len(self.rays)
+        cones = [c for c in self.maximal_cones if c]
+        if cones and (min(map(min, cones)) < 0 or max(map(max, cones)) >= n_rays):
+            bad_cone = next(c for c in cones if min(c) < 0 or max(c) >= n_rays)
+            raise FanError(f"cone {bad_cone} refers to a ray index out of range")
 
     # ------------------------------------------------------------------ construction
 
@@ -129,25 +133,38 @@ class Fan:
         """Build a fan from any integer sequences (normalised to sorted int tuples)."""
         return cls(
             ambient_dim=int(ambient_dim),
-            rays=tuple(tuple(int(x) for x in r) for r in rays),
-            lineality=tuple(tuple(int(x) for x in v) for v in lineality),
-            maximal_cones=tuple(tuple(sorted(int(i) for i in c)) for c in maximal_cones),
-            multiplicities=tuple(int(m) for m in multiplicities),
+            rays=tuple(tuple(map(int, r)) for r in rays),
+            lineality=tuple(tuple(map(int, v)) for v in lineality),
+            maximal_cones=tuple(tuple(sorted(map(int, c))) for c in maximal_cones),
+            multiplicities=tuple(map(int, multiplicities)),
             convention=convention,
         )
+
+    @classmethod
+    def _derived(cls, fan: Fan, rays: IntMatrix, convention: Convention) -> Fan:
+        """``fan`` with other rays and convention, without validating again.
+
+        Only for rays that are valid whenever ``fan``'s are (the negated rays of
+        :meth:`in_convention`): the other fields are ``fan``'s, which were validated.
+        """
+        other = object.__new__(cls)
+        for name, value in (
+            ("ambient_dim", fan.ambient_dim),
+            ("rays", rays),
+            ("lineality", fan.lineality),
+            ("maximal_cones", fan.maximal_cones),
+            ("multiplicities", fan.multiplicities),
+            ("convention", convention),
+            ("memo", FanMemo()),
+        ):
+            object.__setattr__(other, name, value)
+        return other
 
     def in_convention(self, convention: Convention) -> Fan:
         """This fan in the requested convention; switching negates every ray."""
         if convention is self.convention:
             return self
-        other = Fan(
-            ambient_dim=self.ambient_dim,
-            rays=tuple(tuple(-x for x in r) for r in self.rays),
-            lineality=self.lineality,
-            maximal_cones=self.maximal_cones,
-            multiplicities=self.multiplicities,
-            convention=convention,
-        )
+        other = Fan._derived(self, tuple(tuple(map(neg, r)) for r in self.rays), convention)
         if self.memo.face_lattice is not None:  # same faces; inward normals change sign
             other.memo.face_lattice = self.memo.face_lattice.negated()
         return other
@@ -256,9 +273,13 @@ class Fan:
 
     def set_face_lattice(self, lat: FaceLattice) -> None:
         """Install a face lattice read from a cache file (it is checked for consistency)."""
-        top = lat.arrays[-1]
-        cones = tuple(tuple(int(x) for x in row if x >= 0) for row in top.rays)
-        if cones != self.maximal_cones:
+        top = lat.arrays[-1].rays
+        valid = top >= 0
+        lengths = valid.sum(axis=1)
+        # the rays of a face come first, then only padding
+        padded_at_end = bool(np.array_equal(valid, np.arange(top.shape[1]) < lengths[:, None]))
+        cones = tuple(tuple(row[:k]) for row, k in zip(top.tolist(), lengths.tolist(), strict=True))
+        if not padded_at_end or cones != self.maximal_cones:
             raise FanError("face lattice does not match the maximal cones of the fan")
         self.memo.face_lattice = lat
 
