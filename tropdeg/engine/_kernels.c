@@ -7,7 +7,8 @@
  * for int64 data) is reported (OVERFLOW, a capacity limit of the int64 state).
  *
  * Return codes: 0 done, 1 an exact tie (the translate is not generic), 2 a division that
- * leaves a remainder (an internal error), 3 a result that does not fit.
+ * leaves a remainder (an internal error), 3 a result that does not fit, 4 a facet normal that
+ * is not positive on its face (an internal error).
  */
 #include <stdint.h>
 
@@ -17,10 +18,11 @@ typedef __int128 i128;
 #define TIE 1
 #define REMAINDER 2
 #define OVERFLOW 3
+#define INVALID 4
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 4
+#define ABI 5
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -303,6 +305,51 @@ int key_counts(int64_t n, int64_t words, const int64_t *keys, int64_t *table, in
             } else {
                 mult[i] = counts[s];
             }
+        }
+    }
+    return OK;
+}
+
+static int64_t gcd64(int64_t a, int64_t b) { /* of non-negative a, b; gcd(0, b) = b */
+    while (b) {
+        int64_t t = a % b;
+        a = b, b = t;
+    }
+    return a;
+}
+
+/* The entering data of a level of faces (tropdeg/engine/batched.py, _level).  For each face
+ * g < faces and facet p < f with facets[g*f + p] >= 0, and h(x) = normals[g, p] . prim[x]
+ * over the rays x = rays[g*r + k] >= 0 of g (prim: n entries per ray):
+ *
+ *     best[g*f + p] = the first ray of g with the smallest h > 0,
+ *     index[g*f + p] = that h / gcd of h over the rays of g;
+ *
+ * entries of the other facets p are left alone.  Every h is formed in 128 bits and must fit
+ * (|h| < 2^62, else OVERFLOW); an h < 0, or no h > 0, is INVALID. */
+int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *rays,
+                const int64_t *facets, const int64_t *normals, const int64_t *prim,
+                int64_t *best, int64_t *index) {
+    for (int64_t g = 0; g < faces; g++) {
+        const int64_t *gr = rays + g * r;
+        for (int64_t p = 0; p < f; p++) {
+            if (facets[g * f + p] < 0) continue;
+            const int64_t *h = normals + (g * f + p) * n;
+            int64_t low = 0, arg = -1, content = 0;
+            for (int64_t k = 0; k < r; k++) {
+                if (gr[k] < 0) continue;
+                const int64_t *x = prim + gr[k] * n;
+                i128 acc = 0;
+                for (int64_t c = 0; c < n; c++) acc += (i128)h[c] * x[c];
+                if (!fits(acc)) return OVERFLOW;
+                int64_t v = (int64_t)acc;
+                if (v < 0) return INVALID;
+                if (v > 0 && (arg < 0 || v < low)) low = v, arg = gr[k];
+                content = gcd64(content, v);
+            }
+            if (arg < 0) return INVALID;
+            best[g * f + p] = arg;
+            index[g * f + p] = low / content;
         }
     }
     return OK;

@@ -965,19 +965,21 @@ def _unique_mask(keys: np.ndarray) -> np.ndarray:
 
 def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
     """Per (face G, facet p): the entering ray ρ and the divisor q of the module docstring."""
-    valid_rays = lvl.rays >= 0
-    g_rays = prim_rays[np.where(valid_rays, lvl.rays, 0)]  # (F, r_max, n)
-    h = _matmul(lvl.normals, g_rays.transpose(0, 2, 1))  # (F, f_max, r_max): h_p(ray)
-    h = np.where(valid_rays[:, None, :], h, 0)
-    valid = lvl.facets >= 0
-    if np.any(h < 0) or np.any(valid & ~np.any(h > 0, axis=2)):
-        raise InternalError("batched engine: a facet normal is not positive on its face")
-    best = np.argmin(np.where(h > 0, h, np.iinfo(Int).max), axis=2)  # (F, f_max)
-    h_best = np.take_along_axis(h, best[:, :, None], axis=2)[:, :, 0]
-    content = np.maximum(np.gcd.reduce(h, axis=2), 1)
-    index = h_best // content
-    ray_idx = np.take_along_axis(np.where(valid_rays, lvl.rays, 0), best, axis=1)
+    lib = native.library()
+    found = None
+    if lib is not None:  # in C, in 128 bits; numpy if an h_p(ρ) does not fit in int64
+        try:
+            found = native.level_pairs(lib, lvl.rays, lvl.facets, lvl.normals, prim_rays)
+        except native.KernelError as exc:
+            if exc.code == native.INVALID:
+                raise InternalError(
+                    "batched engine: a facet normal is not positive on its face"
+                ) from None
+            if exc.code != native.OVERFLOW:
+                raise InternalError(f"batched engine: level_pairs refused ({exc.code})") from None
+    ray_idx, index = found if found is not None else _level_numpy(lvl, prim_rays)
     # the pairs (G, p), listed by the facet facets[G, p]
+    valid = lvl.facets >= 0
     g_idx, p_idx = np.nonzero(valid)
     order = np.argsort(lvl.facets[g_idx, p_idx], kind="stable")
     g_idx, p_idx = g_idx[order], p_idx[order]
@@ -990,6 +992,24 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
         np.ascontiguousarray(prim_rays[ray_idx[g_idx, p_idx]]),
         index[g_idx, p_idx],
     )
+
+
+def _level_numpy(lvl: LevelArrays, prim_rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`native.level_pairs` in numpy: per (G, p), the ray ρ of G with the smallest
+    h_p(ρ) > 0 and h_p(ρ) / gcd of h_p over the rays of G (entries of padded p undefined)."""
+    valid_rays = lvl.rays >= 0
+    g_rays = prim_rays[np.where(valid_rays, lvl.rays, 0)]  # (F, r_max, n)
+    h = _matmul(lvl.normals, g_rays.transpose(0, 2, 1))  # (F, f_max, r_max): h_p(ray)
+    h = np.where(valid_rays[:, None, :], h, 0)
+    valid = lvl.facets >= 0
+    if np.any(h < 0) or np.any(valid & ~np.any(h > 0, axis=2)):
+        raise InternalError("batched engine: a facet normal is not positive on its face")
+    best = np.argmin(np.where(h > 0, h, np.iinfo(Int).max), axis=2)  # (F, f_max)
+    h_best = np.take_along_axis(h, best[:, :, None], axis=2)[:, :, 0]
+    content = np.maximum(np.gcd.reduce(h, axis=2), 1)
+    index = h_best // content
+    ray_idx = np.take_along_axis(np.where(valid_rays, lvl.rays, 0), best, axis=1)
+    return ray_idx, index
 
 
 def _primitive_modulo_lineality(

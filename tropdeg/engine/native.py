@@ -25,8 +25,8 @@ import numpy as np
 from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
-OK, TIE, REMAINDER, OVERFLOW = 0, 1, 2, 3
-ABI = 4
+OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
+ABI = 5
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -46,6 +46,8 @@ _SIGNATURES = {
     "insert_keys": [_I64, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
     # n, words, keys, table, counts, cap, mult
     "key_counts": [_I64, _I64, _PTR, _PTR, _PTR, _I64, _PTR],
+    # faces, f, r, n; rays, facets, normals, prim; best, index
+    "level_pairs": [*[_I64] * 4, *[_PTR] * 6],
 }
 
 
@@ -331,3 +333,29 @@ def key_counts(lib: Any, keys: np.ndarray) -> np.ndarray:
             )
         )
     return mult
+
+
+def level_pairs(
+    lib: Any, rays: np.ndarray, facets: np.ndarray, normals: np.ndarray, prim: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per face g and facet p of one level: the ray of g with the smallest h_p > 0 on the
+    primitive rays ``prim``, and that h_p over the gcd of h_p on the rays of g: (best, index),
+    each (faces, f), 0 where facets[g, p] < 0.
+
+    ``rays`` (faces, r) and ``facets`` (faces, f) −1 padded, ``normals`` (faces, f, n).
+    """
+    rays, facets, normals, prim = (_int64(x) for x in (rays, facets, normals, prim))
+    (faces, r), (_, f) = rays.shape, facets.shape
+    n = prim.shape[1]
+    _require(facets.shape[0] == faces and normals.shape == (faces, f, n), "level_pairs: shapes")
+    _require(not rays.size or int(rays.max()) < len(prim), "level_pairs: a ray index")
+    best = np.zeros((faces, f), dtype=np.int64)
+    index = np.zeros((faces, f), dtype=np.int64)
+    if faces and f:
+        _run(
+            lib.level_pairs(
+                *(faces, f, r, n, rays.ctypes.data, facets.ctypes.data),
+                *(normals.ctypes.data, prim.ctypes.data, best.ctypes.data, index.ctypes.data),
+            )
+        )
+    return best, index
