@@ -54,7 +54,6 @@ from itertools import permutations
 from math import gcd
 from typing import Any, Literal
 
-from tropdeg.algebra.chow import chow_degree
 from tropdeg.errors import ConfigError, InternalError, MethodError
 from tropdeg.models.config import Configuration, parse_configuration
 from tropdeg.models.model import Model, model_from_equations
@@ -779,6 +778,8 @@ def iterated_degree(
     repeatedly) and the last step is Theorem 3.2 (:func:`tropdeg.algebra.chow.chow_degree`).
     Table 2: F 24, E 76, G 104, G' 56; Table 3 (r = 4): F 115, E 354, G 475, G' 245.
     """
+    from tropdeg.algebra.chow import chow_degree  # here: the degree bound needs none of it
+
     if config.is_one_parameter_initial_segments():
         return chow_degree(model, config).degree
     *_, (last_model, last_step, _) = _iterate(model, config, config.r, progress, timeout)
