@@ -33,7 +33,7 @@ from typing import Any
 
 from tropdeg.errors import CacheError, FanError
 from tropdeg.lattice import IntMatrix
-from tropdeg.tropical.fan import FaceLattice, Fan
+from tropdeg.tropical.fan import Convention, FaceLattice, Fan
 
 FORMAT = "tropdeg-fan"
 VERSION = 2
@@ -144,14 +144,22 @@ class FanRecord:
     path: Path
 
 
-def read_fan(path: Path) -> FanRecord:
-    """Load a fan, its provenance, summary and stabiliser from a verified cache file."""
+def read_fan(path: Path, convention: Convention | None = None) -> FanRecord:
+    """Load a fan, its provenance, summary and stabiliser from a verified cache file.
+
+    With ``convention`` the fan is returned in it (converted once, while reading: the face
+    lattice is not built in the stored convention and then negated).
+    """
     header, payload = read_verified(path)
     try:
         data = json.loads(payload)
         fan = Fan.from_dict(data)
+        negate = convention is not None and convention is not fan.convention
+        if negate:
+            assert convention is not None
+            fan = fan.in_convention(convention)  # no face lattice yet, so nothing to copy
         if "faces" in data:
-            fan.set_face_lattice(FaceLattice.from_dict(data["faces"]))
+            fan.set_face_lattice(FaceLattice.from_dict(data["faces"], negate=negate))
         stabilizer = data.get("stabilizer")
         if stabilizer is not None:
             stabilizer = tuple(tuple(int(x) for x in v) for v in stabilizer)

@@ -616,8 +616,12 @@ class LevelArrays:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> LevelArrays:
-        """Inverse of :meth:`to_dict`; also reads version 1 of the cache format (int32 only)."""
+    def from_dict(cls, data: dict[str, Any], negate: bool = False) -> LevelArrays:
+        """Inverse of :meth:`to_dict`; also reads version 1 of the cache format (int32 only).
+
+        With ``negate`` the normals are negated (the face lattice in the other convention,
+        as :meth:`FaceLattice.negated`), in the same pass as their widening to int64.
+        """
         arrays = {}
         for name in _ARRAY_NAMES:
             item = data[name]
@@ -628,7 +632,10 @@ class LevelArrays:
                 if dtype not in _DTYPES:
                     raise ValueError(f"unknown dtype {dtype!r} of {name}")
             flat = np.frombuffer(base64.b64decode(text, validate=True), dtype=dtype)
-            arrays[name] = flat.astype(np.int64).reshape(item["shape"])
+            if negate and name == "normals":  # widened first: -(-2^7) does not fit in int8
+                arrays[name] = np.negative(flat, dtype=np.int64).reshape(item["shape"])
+            else:
+                arrays[name] = flat.astype(np.int64).reshape(item["shape"])
         return cls(**arrays)
 
 
@@ -724,9 +731,10 @@ class FaceLattice:
         return [lvl.to_dict() for lvl in self.arrays]
 
     @classmethod
-    def from_dict(cls, data: list[dict[str, Any]]) -> FaceLattice:
+    def from_dict(cls, data: list[dict[str, Any]], negate: bool = False) -> FaceLattice:
+        """Inverse of :meth:`to_dict`; with ``negate``, of ``to_dict`` of :meth:`negated`."""
         try:
-            return cls([LevelArrays.from_dict(lvl) for lvl in data])
+            return cls([LevelArrays.from_dict(lvl, negate) for lvl in data])
         except (TypeError, ValueError, KeyError, binascii.Error) as exc:
             raise FanError(f"malformed face lattice: {exc}") from None
 

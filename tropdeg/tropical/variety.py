@@ -34,7 +34,6 @@ from tropdeg.models.model import Model, builtin_model, is_builtin, load_model
 from tropdeg.models.torus import stabilizer_of_model
 from tropdeg.tropical import cache as fan_cache
 from tropdeg.tropical.fan import Convention, Fan
-from tropdeg.tropical.user_fan import fan_key
 
 Progress = Callable[[str], None]
 
@@ -65,6 +64,8 @@ def tropical_variety(spec: str | Path | Model, progress: Progress | None = None)
         return _whole_space(model)
     if is_builtin(model):
         return _load_builtin(model.name)
+    from tropdeg.tropical.user_fan import fan_key  # user models only
+
     key = fan_key(model)
     path = fan_cache.user_fan_path(key)
     if not path.exists():
@@ -102,6 +103,8 @@ def describe(spec: str | Path | Model, progress: Progress | None = None) -> FanD
         if not path.exists():
             raise _missing_builtin(path)
     else:
+        from tropdeg.tropical.user_fan import fan_key
+
         key = fan_key(model)
         path = fan_cache.user_fan_path(key)
         if not path.exists():
@@ -125,7 +128,7 @@ def _load_builtin(name: str) -> TropicalVariety:
     path = fan_cache.builtin_fan_path(name)
     if not path.exists():
         raise _missing_builtin(path)
-    return _from_record(builtin_model(name), fan_cache.read_fan(path))
+    return _from_record(builtin_model(name), fan_cache.read_fan(path, Convention.MIN))
 
 
 def _from_record(model: Model, record: fan_cache.FanRecord) -> TropicalVariety:
@@ -298,7 +301,7 @@ def _compute_user_fan(model: Model, path: Path, progress: Progress | None) -> No
         "input_ideal": list(model.equations),
         "variables": list(model.variables),
         "ideal_hash": model.ideal_hash(),
-        "fan_key": fan_key(model),
+        "fan_key": user_fan.fan_key(model),
         "symmetry_generators": [list(g.images) for g in getattr(model, "symmetry", ())],
         **extra,
         "checks": checks,
