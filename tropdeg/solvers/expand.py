@@ -171,10 +171,12 @@ class Expander:
 
 
 class PolyEval:
-    """Values and Jacobians of sparse polynomials at points m (..., N+1), by index gathers.
+    """Values and Jacobians of sparse polynomials at points m (..., N+1).
 
-    Every monomial is a product of at most D coordinates; missing factors point at an extra
-    coordinate fixed to 1, so a monomial is D gathers and D − 1 products.
+    Every monomial that occurs in a polynomial or in one of its partial derivatives is
+    computed once, as its prefix (a monomial of one degree less, sorted variables) times one
+    coordinate, level by level; values and Jacobian entries are then one gather of those
+    monomials, one product with the coefficients and one ``reduceat`` each.
     """
 
     norms: np.ndarray
@@ -193,44 +195,36 @@ class PolyEval:
                         rest = list(mono)
                         rest.remove(j)
                         dterms.append((i, j, float(c) * a, tuple(rest)))
-        dmax = max(len(t[2]) for t in terms)
-        self.idx = np.full((len(terms), dmax), width, dtype=np.intp)
-        for t, (_, _, mono) in enumerate(terms):
-            self.idx[t, : len(mono)] = mono
-        self.coef = np.array([c for _, c, _ in terms])
-        # derivative terms sorted by their target (i, j); summed with one reduceat
+        terms.sort(key=lambda t: t[0])
         dterms.sort(key=lambda t: (t[0], t[1]))
-        dd = max(1, max((len(t[3]) for t in dterms), default=1))
-        self.didx = np.full((len(dterms), dd), width, dtype=np.intp)
-        for t, (_, _, _, mono) in enumerate(dterms):
-            self.didx[t, : len(mono)] = mono
-        self.dcoef = np.array([c for _, _, c, _ in dterms])
+        # the value table: the monomials of the polynomials and their prefixes; the full
+        # table adds those of the partial derivatives
+        self.value_table = _MonomialTable([t[2] for t in terms])
+        self.full_table = _MonomialTable([t[2] for t in terms] + [t[3] for t in dterms])
+        self.coef = np.array([c for _, c, _ in terms])[:, None]
+        self.term_mono = self.value_table.lookup([t[2] for t in terms])
+        self.term_mono_full = self.full_table.lookup([t[2] for t in terms])
+        owners = [t[0] for t in terms]
+        vstarts = [t for t in range(len(owners)) if t == 0 or owners[t] != owners[t - 1]]
+        self.vstart = np.array(vstarts, dtype=np.intp)
+        self.vtarget = np.array([owners[t] for t in vstarts], dtype=np.intp)
+        # derivative terms sorted by their target (i, j); summed with one reduceat
+        self.dterm_mono = self.full_table.lookup([t[3] for t in dterms])
+        self.dcoef = np.array([c for _, _, c, _ in dterms])[:, None]
         targets = [i * width + j for i, j, _, _ in dterms]
         starts = [t for t in range(len(targets)) if t == 0 or targets[t] != targets[t - 1]]
         self.dstart = np.array(starts, dtype=np.intp)
         self.dtarget = np.array([targets[t] for t in starts], dtype=np.intp)
-        terms_sorted = sorted(range(len(terms)), key=lambda t: terms[t][0])
-        self.idx = self.idx[terms_sorted]
-        self.coef = self.coef[terms_sorted]
-        owners = [terms[t][0] for t in terms_sorted]
-        vstarts = [t for t in range(len(owners)) if t == 0 or owners[t] != owners[t - 1]]
-        self.vstart = np.array(vstarts, dtype=np.intp)
-        self.vtarget = np.array([owners[t] for t in vstarts], dtype=np.intp)
 
-    def _sum_values(self, mono: np.ndarray) -> np.ndarray:
-        out = np.zeros((*mono.shape[:-1], self.n_polys), dtype=mono.dtype)
-        out[..., self.vtarget] = np.add.reduceat(mono * self.coef, self.vstart, axis=-1)
+    def _sum_values(self, monos: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """(G, P) values from the monomials (n_monos, P) of the points."""
+        out = np.zeros((self.n_polys, monos.shape[1]), dtype=monos.dtype)
+        terms = monos[which] * self.coef
+        out[self.vtarget] = np.add.reduceat(terms, self.vstart, axis=0)
         return out
 
-    @staticmethod
-    def _monomials(mp: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        out = mp[..., idx[:, 0]]
-        for a in range(1, idx.shape[1]):
-            out = out * mp[..., idx[:, a]]
-        return out
-
-    CHUNK = 256
-    """Points per pass, so that the gathered monomials stay in the cache."""
+    CHUNK = 128
+    """Points per pass, so that the monomials stay in the cache."""
 
     def _chunked(self, fn: Any, m: np.ndarray) -> Any:
         flat = m.reshape(-1, m.shape[-1])
@@ -253,13 +247,59 @@ class PolyEval:
         return self._chunked(self._jacobian, m)
 
     def _values(self, m: np.ndarray) -> np.ndarray:
-        mp = np.concatenate([m, np.ones((*m.shape[:-1], 1), dtype=m.dtype)], axis=-1)
-        return self._sum_values(self._monomials(mp, self.idx))
+        mt = np.ascontiguousarray(m.reshape(-1, m.shape[-1]).T)
+        val = self._sum_values(self.value_table.evaluate(mt), self.term_mono)
+        return val.T.reshape(*m.shape[:-1], self.n_polys)
 
     def _jacobian(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        mp = np.concatenate([m, np.ones((*m.shape[:-1], 1), dtype=m.dtype)], axis=-1)
-        val = self._sum_values(self._monomials(mp, self.idx))
-        jac = np.zeros((*m.shape[:-1], self.n_polys * self.width), dtype=mp.dtype)
-        dmono = self._monomials(mp, self.didx) * self.dcoef
-        jac[..., self.dtarget] = np.add.reduceat(dmono, self.dstart, axis=-1)
-        return val, jac.reshape(*m.shape[:-1], self.n_polys, self.width)
+        mt = np.ascontiguousarray(m.reshape(-1, m.shape[-1]).T)
+        monos = self.full_table.evaluate(mt)
+        val = self._sum_values(monos, self.term_mono_full)
+        jac = np.zeros((self.n_polys * self.width, mt.shape[1]), dtype=m.dtype)
+        dmono = monos[self.dterm_mono] * self.dcoef
+        jac[self.dtarget] = np.add.reduceat(dmono, self.dstart, axis=0)
+        return (
+            val.T.reshape(*m.shape[:-1], self.n_polys),
+            jac.T.reshape(*m.shape[:-1], self.n_polys, self.width),
+        )
+
+
+class _MonomialTable:
+    """Monomials (sorted variable tuples) closed under prefixes, numbered level by level.
+
+    :meth:`evaluate` computes all of them at points (N+1, P) as (n, P): each is its prefix
+    times one coordinate, one row gather and one product per level.
+    """
+
+    def __init__(self, monos: Sequence[tuple[int, ...]]) -> None:
+        levels: list[list[tuple[int, ...]]] = [[()]]
+        seen: set[tuple[int, ...]] = {()}
+        for mono in monos:
+            for d in range(1, len(mono) + 1):
+                pre = mono[:d]
+                if pre not in seen:
+                    seen.add(pre)
+                    while len(levels) <= d:
+                        levels.append([])
+                    levels[d].append(pre)
+        order = [mono for lv in levels for mono in lv]
+        self.index = {mono: a for a, mono in enumerate(order)}
+        self.n = len(order)
+        self.steps = []
+        lo = 1
+        for d in range(1, len(levels)):
+            hi = lo + len(levels[d])
+            par = np.array([self.index[mono[:-1]] for mono in levels[d]], dtype=np.intp)
+            var = np.array([mono[-1] for mono in levels[d]], dtype=np.intp)
+            self.steps.append((lo, hi, par, var))
+            lo = hi
+
+    def lookup(self, monos: Sequence[tuple[int, ...]]) -> np.ndarray:
+        return np.array([self.index[mono] for mono in monos], dtype=np.intp)
+
+    def evaluate(self, mt: np.ndarray) -> np.ndarray:
+        out = np.empty((self.n, mt.shape[1]), dtype=mt.dtype)
+        out[0] = 1.0
+        for lo, hi, par, var in self.steps:
+            np.multiply(out[par], mt[var], out=out[lo:hi])
+        return out
