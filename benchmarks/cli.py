@@ -9,7 +9,11 @@ Issue 10's targets, each a ratio or a count measured here, never asserted in the
 * ``tropdeg --help``: under 0.1 s;
 * the README's landscape example (121 points): under 5 s, with zero engine fallbacks.
 
-Each command runs ``--repeat`` times (default 5); the minimum and the median are printed.
+Each command runs ``--repeat`` times (default 5); the minimum and the median of the wall-clock
+time are printed, and of the CPU time (user + system) of the process, which other load on the
+machine disturbs less.  One untimed run first writes tropdeg's bytecode (``__pycache__``), as
+the first run of any installed Python package does, also when ``PYTHONDONTWRITEBYTECODE`` is
+set here: without it each run would compile tropdeg's modules again (about 0.05 s).
 
     python benchmarks/cli.py              # from the repository root
     python benchmarks/cli.py --no-m2 --repeat 3
@@ -19,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -45,23 +51,45 @@ LANDSCAPE = [
 ]
 
 
-def timed(args: list[str], repeat: int) -> tuple[list[float], str]:
-    """Wall-clock seconds of ``repeat`` runs of a whole process, and the last one's stdout."""
-    times, out = [], ""
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def warm_up(args: list[str]) -> None:
+    """One untimed run that may write bytecode, as a first run of an installed tropdeg does."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    subprocess.run(args, cwd=ROOT, capture_output=True, env=env, check=False)
+
+
+def timed(args: list[str], repeat: int) -> tuple[list[float], str, list[float]]:
+    """Wall-clock and CPU seconds of ``repeat`` runs of a whole process, and the last stdout."""
+    times, cpu, out = [], [], ""
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = _children_cpu(), time.perf_counter()
         done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, check=False)
         times.append(time.perf_counter() - t0)
+        cpu.append(_children_cpu() - c0)
         if done.returncode != 0:
             raise SystemExit(f"{' '.join(args)} failed: {done.stderr.strip()}")
         out = done.stdout
-    return times, out
+    return times, out, cpu
 
 
-def show(label: str, times: list[float], target: float | None = None) -> float:
+def _line(label: str, times: list[float], target: float | None) -> float:
     best, median = min(times), statistics.median(times)
     goal = f"   (target {target} s: {'met' if median < target else 'NOT met'})" if target else ""
     print(f"{label:<44} min {best:7.3f} s   median {median:7.3f} s{goal}", flush=True)
+    return median
+
+
+def show(
+    label: str, times: list[float], target: float | None = None, cpu: list[float] | None = None
+) -> float:
+    """Print the wall-clock times (and the CPU times); return the median wall-clock time."""
+    median = _line(label, times, target)
+    if cpu:
+        _line("  CPU (user + sys)", cpu, target)
     return median
 
 
@@ -71,10 +99,11 @@ def main() -> int:
     parser.add_argument("--no-m2", action="store_true", help="skip the Macaulay2 baseline")
     args = parser.parse_args()
 
-    times, _ = timed([*TROPDEG, "--help"], args.repeat)
-    show("tropdeg --help", times, 0.1)
-    times, out = timed([*TROPDEG, *ONE_SHOT], args.repeat)
-    one_shot = show("tropdeg degree --model E --u table3 --json", times, 0.3)
+    warm_up([*TROPDEG, *ONE_SHOT])
+    times, _, cpu = timed([*TROPDEG, "--help"], args.repeat)
+    show("tropdeg --help", times, 0.1, cpu)
+    times, out, cpu = timed([*TROPDEG, *ONE_SHOT], args.repeat)
+    one_shot = show("tropdeg degree --model E --u table3 --json", times, 0.3, cpu)
     result = json.loads(out)
     print(f"  degree {result['degree']}, engine {result['engine']}, fallback {result['fallback']}")
 
@@ -97,8 +126,9 @@ def main() -> int:
             f"{'met' if ratio >= 10 else 'NOT met'})"
         )
 
-    times, out = timed([*TROPDEG, *LANDSCAPE], max(1, args.repeat // 2))
-    show("README landscape example (G, 121 points)", times, 5.0)
+    warm_up([*TROPDEG, *LANDSCAPE])
+    times, out, cpu = timed([*TROPDEG, *LANDSCAPE], max(1, args.repeat // 2))
+    show("README landscape example (G, 121 points)", times, 5.0, cpu)
     land = json.loads(out)
     print(
         f"  {len(land['grid'])} points, {len(land['pieces'])} pieces, "
