@@ -279,6 +279,18 @@ class Template:
             out.append((np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp)))
         return out
 
+    @cached_property
+    def _extract_flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """:attr:`_extract` concatenated, with the start of each γ_l (None if one is empty)."""
+        if any(len(src) == 0 for src, _ in self._extract):
+            return None
+        starts = np.cumsum([0] + [len(src) for src, _ in self._extract[:-1]])
+        return (
+            np.concatenate([src for src, _ in self._extract]),
+            np.concatenate([dst for _, dst in self._extract]),
+            starts.astype(np.intp),
+        )
+
     # ---- solving --------------------------------------------------------------------------
 
     def solve_kernels(
@@ -350,9 +362,19 @@ class Template:
         # v_{γ_l}/v_1 weighted towards the largest entries of the eigenvector
         gammas = np.empty((batch, self.n, nb), dtype=np.result_type(vecs.dtype, np.complex128))
         with np.errstate(divide="ignore", invalid="ignore"):
-            for j, (src, dst) in enumerate(self._extract):
-                vs, vd = vecs[:, src, :], vecs[:, dst, :]
-                gammas[:, j, :] = np.sum(vs.conj() * vd, axis=1) / np.sum(np.abs(vs) ** 2, axis=1)
+            flat = self._extract_flat
+            if flat is not None:
+                src, dst, starts = flat
+                vs = vecs[:, src, :]
+                num = np.add.reduceat(vs.conj() * vecs[:, dst, :], starts, axis=1)
+                den = np.add.reduceat(vs.real**2 + vs.imag**2, starts, axis=1)
+                gammas[...] = num / den
+            else:
+                for j, (src, dst) in enumerate(self._extract):
+                    vs, vd = vecs[:, src, :], vecs[:, dst, :]
+                    gammas[:, j, :] = np.sum(vs.conj() * vd, axis=1) / np.sum(
+                        np.abs(vs) ** 2, axis=1
+                    )
         homog = np.concatenate([gammas, np.ones((batch, 1, nb), dtype=gammas.dtype)], axis=1)
         m = np.einsum("bjl,bls->bsj", kernel.astype(homog.dtype), homog)
         bad = ~np.all(np.isfinite(m.reshape(batch, -1)), axis=1)

@@ -145,6 +145,13 @@ class PolynomialSystem:
         ]
 
 
+def _largest_entry(m: np.ndarray) -> np.ndarray:
+    """The entry of largest modulus of each point m (..., N+1), as (..., 1); NaN rows: NaN."""
+    size = np.abs(m)
+    size[np.isnan(size)] = -1.0
+    return np.take_along_axis(m, np.argmax(size, axis=-1)[..., None], axis=-1)
+
+
 class Solver:
     """A minimal solver read from a template (built-in or a file).
 
@@ -161,6 +168,15 @@ class Solver:
         self.method = method
         self.problem: Problem = template.problem
         self._spec = cam.ConstraintSpec(self.problem)
+        # index arrays that _finish needs on every call
+        self._xi = np.array(self.problem.matrix_index(), dtype=np.intp)
+        self._lam_pairs = [
+            (
+                np.array([a for a, _ in pp], dtype=np.intp),
+                np.array([b for _, b in pp], dtype=np.intp),
+            )
+            for pp in (self.problem.parameter_pairs(k) for k in range(len(self.problem.parameters)))
+        ]
 
     @classmethod
     def from_file(cls, path: str | Path) -> Solver:
@@ -252,10 +268,7 @@ class Solver:
         eigenvectors gave them.
         """
         with np.errstate(invalid="ignore", divide="ignore"):
-            ref = np.take_along_axis(
-                m, np.nanargmax(np.nan_to_num(np.abs(m), nan=-1.0), axis=-1)[..., None], axis=-1
-            )
-            mn = m / ref
+            mn = m / _largest_entry(m)
             near = np.abs(mn.imag).max(axis=-1) <= 1e-4 * np.abs(mn).max(axis=-1)
         near &= ~failed[:, None]
         b_idx, s_idx = np.nonzero(near)
@@ -288,20 +301,14 @@ class Solver:
         prob = self.problem
         # fix the phase and scale: divide by the entry of largest modulus
         with np.errstate(invalid="ignore"):
-            ref = np.take_along_axis(
-                m, np.nanargmax(np.nan_to_num(np.abs(m), nan=-1.0), axis=-1)[..., None], axis=-1
-            )
-            mn = m / ref
+            mn = m / _largest_entry(m)
             size = np.abs(mn).max(axis=-1)
             real = (np.abs(mn.imag).max(axis=-1) <= REAL_TOL * size) & ~failed[:, None]
-        xi = prob.matrix_index()
-        xs = mn[..., xi].reshape(*mn.shape[:-1], 3, 3)
+        xs = mn[..., self._xi].reshape(*mn.shape[:-1], 3, 3)
         r = len(prob.parameters)
         lam = np.zeros((*mn.shape[:-1], r), dtype=mn.dtype)
         for k in range(r):
-            pairs = prob.parameter_pairs(k)
-            j0 = [a for a, _ in pairs]
-            j1 = [b for _, b in pairs]
+            j0, j1 = self._lam_pairs[k]
             num = np.sum(np.conj(mn[..., j0]) * mn[..., j1], axis=-1)
             den = np.sum(np.abs(mn[..., j0]) ** 2, axis=-1)
             with np.errstate(divide="ignore", invalid="ignore"):
