@@ -51,3 +51,57 @@ def test_a_degenerate_instance_is_flagged_not_guessed() -> None:
     m, failed = solver.template.solve_kernels(kernels)
     assert failed.tolist() == [False, True, True]
     assert np.isnan(m[1:]).all() and np.isfinite(m[0]).all()
+
+
+@pytest.mark.parametrize("name", ["fEl", "fEf", "Efl", "F"])
+@pytest.mark.parametrize("refine_steps", [0, 2])
+def test_batched_equals_per_call(name: str, refine_steps: int) -> None:
+    """solve_batch gives, instance by instance, the solutions of solve (same order)."""
+    solver = builtin_solver(name)
+    pairs = np.random.default_rng(31).uniform(-1, 1, size=(9, solver.problem.n_pairs, 2, 2))
+    batch = solver.solve_batch(pairs, refine=refine_steps)
+    assert not batch.failed.any()
+    for b in range(len(pairs)):
+        one = solver.solve(pairs[b], refine=refine_steps)
+        assert np.array_equal(one.real, batch.real[b])
+        np.testing.assert_allclose(one.m, batch.m[b], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(one.lam, batch.lam[b], rtol=1e-9, atol=1e-12)
+        if one.f is not None:
+            np.testing.assert_allclose(one.f**2, batch.f[b] ** 2, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(one.residual, batch.residual[b], rtol=1e-6, atol=1e-15)
+
+
+# The real solutions of one instance (numpy seed 2026, pairs uniform in [-1, 1]^4) as the
+# implementation before the speed work of issue 12 (commit cb63a31) gave them: f+E+λ's real
+# λ, and the shared focal length's real f (where f² > 0), sorted; refine = 0 and 2.
+PREVIOUS = {
+    ("fEl", 0): [
+        -7.18052229484165, -4.78180374835182, -3.03867025988904, -2.05409961100306,
+        -2.01560332050574, -1.99907639761397, -1.83403571938116, -1.26423668662742,
+        -1.26320034407493, -1.11987513678213, -1.08570261569682, -0.585900245890066,
+        15.8400849585628,
+    ],
+    ("fEl", 2): [
+        -7.18052229515278, -4.78180374835187, -3.03867025988898, -2.05409961099972,
+        -2.01560332050165, -1.99907639761394, -1.83403571938062, -1.26423668662742,
+        -1.26320034407483, -1.11987513678217, -1.0857026156969, -0.585900245889241,
+        15.8400849585115,
+    ],
+    ("fEf", 0): [0.0695630312561953, 0.226901012831788, 0.248068235968756, 0.410401063885711],
+    ("fEf", 2): [0.0695630309071639, 0.226901012823098, 0.248068235966449, 0.410401063884441],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(("name", "refine_steps"), list(PREVIOUS))
+def test_same_solutions_as_the_previous_implementation(name: str, refine_steps: int) -> None:
+    solver = builtin_solver(name)
+    pairs = np.random.default_rng(2026).uniform(-1, 1, size=(solver.problem.n_pairs, 2, 2))
+    sols = solver.solve(pairs, refine=refine_steps).real_solutions()
+    if name == "fEl":
+        got = sorted(float(d["lambda"]) for d in sols)
+    else:
+        got = sorted(float(d["f"]) for d in sols if d["f"] is not None)
+    # eigenvector solutions agree to rounding (their own error is ~1e-10 here); the refined
+    # ones to 1e-12
+    tol = 1e-8 if refine_steps == 0 else 1e-12
+    np.testing.assert_allclose(got, PREVIOUS[(name, refine_steps)], rtol=tol)
