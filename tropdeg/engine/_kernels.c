@@ -22,7 +22,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 5
+#define ABI 6
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -325,11 +325,12 @@ static int64_t gcd64(int64_t a, int64_t b) { /* of non-negative a, b; gcd(0, b) 
  *     best[g*f + p] = the first ray of g with the smallest h > 0,
  *     index[g*f + p] = that h / gcd of h over the rays of g;
  *
- * entries of the other facets p are left alone.  Every h is formed in 128 bits and must fit
- * (|h| < 2^62, else OVERFLOW); an h < 0, or no h > 0, is INVALID. */
+ * entries of the other facets p are left alone.  With small != 0 the caller guarantees
+ * n * max|normals| * max|prim| < 2^62, and h is formed in int64; otherwise in 128 bits, and
+ * it must fit (|h| < 2^62, else OVERFLOW).  An h < 0, or no h > 0, is INVALID. */
 int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *rays,
                 const int64_t *facets, const int64_t *normals, const int64_t *prim,
-                int64_t *best, int64_t *index) {
+                int64_t small, int64_t *best, int64_t *index) {
     for (int64_t g = 0; g < faces; g++) {
         const int64_t *gr = rays + g * r;
         for (int64_t p = 0; p < f; p++) {
@@ -339,10 +340,15 @@ int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *r
             for (int64_t k = 0; k < r; k++) {
                 if (gr[k] < 0) continue;
                 const int64_t *x = prim + gr[k] * n;
-                i128 acc = 0;
-                for (int64_t c = 0; c < n; c++) acc += (i128)h[c] * x[c];
-                if (!fits(acc)) return OVERFLOW;
-                int64_t v = (int64_t)acc;
+                int64_t v = 0;
+                if (small) {
+                    for (int64_t c = 0; c < n; c++) v += h[c] * x[c];
+                } else {
+                    i128 acc = 0;
+                    for (int64_t c = 0; c < n; c++) acc += (i128)h[c] * x[c];
+                    if (!fits(acc)) return OVERFLOW;
+                    v = (int64_t)acc;
+                }
                 if (v < 0) return INVALID;
                 if (v > 0 && (arg < 0 || v < low)) low = v, arg = gr[k];
                 content = gcd64(content, v);

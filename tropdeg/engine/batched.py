@@ -686,17 +686,32 @@ class Engine:
         """(σ, sorted T, |det A_σ[T]|), A_σ = Φ·(B_σ ⊕ I_r), B_σ = lineality + rays[basis]."""
         import flint
 
+        k = len(points)
+        if not k:
+            return []
         top = self.arrays[-1]
+        ties = np.sort(points.ties, axis=1)  # (k, m)
+        # B_σ per point (k, g, n), and A_σ[T] (k, m, m): row t is (B_σ[:, i(t)], exps[t])
+        basis = np.concatenate(
+            [
+                np.broadcast_to(self.lineality, (k, *self.lineality.shape)),
+                self.all_rays[top.basis[points.faces]],
+            ],
+            axis=1,
+        )
+        left = np.take_along_axis(basis, self.coords[ties][:, None, :], axis=2)
+        a = np.concatenate([left.transpose(0, 2, 1), self.exps[ties]], axis=2)
+        m = a.shape[1]
+        if a.shape[2] != m:
+            raise InternalError("batched engine: a vertex with the wrong number of ties")
         out = []
-        for face, ties in zip(points.faces, points.ties, strict=True):
-            basis = np.concatenate([self.lineality, self.all_rays[top.basis[face]]])
-            a = np.concatenate([basis.T[self.coords], self.exps], axis=1)
-            tied = tuple(sorted(int(t) for t in ties))
-            m = a.shape[1]
-            det = flint.fmpz_mat(m, m, [int(x) for x in a[list(tied)].ravel()]).det()
+        for face, tied, entries in zip(
+            points.faces.tolist(), ties.tolist(), a.reshape(k, -1).tolist(), strict=True
+        ):
+            det = flint.fmpz_mat(m, m, entries).det()
             if det == 0:
                 raise InternalError("batched engine: a singular vertex")
-            out.append((int(face), tied, abs(int(det))))
+            out.append((face, tuple(tied), abs(int(det))))
         return out
 
     def _enter(self, lvl: _Level, points: _Points, seen: _Seen) -> _Store:
@@ -981,9 +996,12 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
     # the pairs (G, p), listed by the facet facets[G, p]
     valid = lvl.facets >= 0
     g_idx, p_idx = np.nonzero(valid)
-    order = np.argsort(lvl.facets[g_idx, p_idx], kind="stable")
+    below = lvl.facets[g_idx, p_idx]
+    if n_below < 2**15:  # numpy's stable sort of 16-bit keys is a radix sort
+        below = below.astype(np.int16)
+    order = np.argsort(below, kind="stable")
     g_idx, p_idx = g_idx[order], p_idx[order]
-    start = np.searchsorted(lvl.facets[g_idx, p_idx], np.arange(n_below + 1))
+    start = np.searchsorted(below[order], np.arange(n_below + 1))
     return _Level(
         lvl.normals,
         lvl.facets,

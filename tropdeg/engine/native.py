@@ -26,7 +26,7 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
-ABI = 5
+ABI = 6
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -46,8 +46,8 @@ _SIGNATURES = {
     "insert_keys": [_I64, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
     # n, words, keys, table, counts, cap, mult
     "key_counts": [_I64, _I64, _PTR, _PTR, _PTR, _I64, _PTR],
-    # faces, f, r, n; rays, facets, normals, prim; best, index
-    "level_pairs": [*[_I64] * 4, *[_PTR] * 6],
+    # faces, f, r, n; rays, facets, normals, prim; small; best, index
+    "level_pairs": [*[_I64] * 4, *[_PTR] * 4, _I64, _PTR, _PTR],
 }
 
 
@@ -125,6 +125,11 @@ def _require(ok: bool, what: str) -> None:
 
 def _within(index: np.ndarray, size: int) -> bool:
     return not len(index) or (int(index.min()) >= 0 and int(index.max()) < size)
+
+
+def _abs_max(a: np.ndarray) -> int:
+    """max |a| as a Python integer (0 for an empty array)."""
+    return max(int(a.max()), -int(a.min())) if a.size else 0
 
 
 def _int64(a: np.ndarray) -> np.ndarray:
@@ -352,10 +357,12 @@ def level_pairs(
     best = np.zeros((faces, f), dtype=np.int64)
     index = np.zeros((faces, f), dtype=np.int64)
     if faces and f:
+        bound = max(_abs_max(normals), 1) * max(_abs_max(prim), 1) * n
         _run(
             lib.level_pairs(
                 *(faces, f, r, n, rays.ctypes.data, facets.ctypes.data),
-                *(normals.ctypes.data, prim.ctypes.data, best.ctypes.data, index.ctypes.data),
+                *(normals.ctypes.data, prim.ctypes.data, int(bound < 2**62)),
+                *(best.ctypes.data, index.ctypes.data),
             )
         )
     return best, index
