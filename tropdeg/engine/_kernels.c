@@ -290,23 +290,20 @@ int insert_keys(int64_t n, int64_t words, const int64_t *keys, int64_t *table, i
 }
 
 /* mult[i] = the number of occurrences of keys[i] among keys[0..n), with an empty table and a
- * zeroed counts array of capacity cap as scratch. */
+ * zeroed counts array of capacity cap as scratch.  The first pass counts, and leaves in
+ * mult[i] the slot of keys[i], which the second pass reads the count of. */
 int key_counts(int64_t n, int64_t words, const int64_t *keys, int64_t *table, int64_t *counts,
                int64_t cap, int64_t *mult) {
-    for (int64_t pass = 0; pass < 2; pass++) {
-        for (int64_t i = 0; i < n; i++) {
-            const int64_t *key = keys + i * words;
-            if (key[0] < 0) return OVERFLOW;
-            uint64_t s = find_slot(key, words, table, cap);
-            if (pass == 0) {
-                if (table[s * words] == -1)
-                    for (int64_t k = 0; k < words; k++) table[s * words + k] = key[k];
-                counts[s]++;
-            } else {
-                mult[i] = counts[s];
-            }
-        }
+    for (int64_t i = 0; i < n; i++) {
+        const int64_t *key = keys + i * words;
+        if (key[0] < 0) return OVERFLOW;
+        uint64_t s = find_slot(key, words, table, cap);
+        if (table[s * words] == -1)
+            for (int64_t k = 0; k < words; k++) table[s * words + k] = key[k];
+        counts[s]++;
+        mult[i] = (int64_t)s;
     }
+    for (int64_t i = 0; i < n; i++) mult[i] = counts[mult[i]];
     return OK;
 }
 

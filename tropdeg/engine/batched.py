@@ -485,7 +485,10 @@ class Engine:
         if not len(faces):
             return np.zeros((0,) if words == 1 else (0, words), dtype=Int)
         if words == 1:  # every tie t < R ≤ 62
-            mask = np.bitwise_or.reduce(np.left_shift(np.int64(1), ties), axis=1)
+            one = np.int64(1)
+            mask = np.left_shift(one, ties[:, 0]) if ties.shape[1] else np.zeros(len(ties), Int)
+            for q in range(1, ties.shape[1]):  # column by column: a reduce over m is slow
+                mask |= np.left_shift(one, ties[:, q])
             return (faces << self.rows) | (mask if which is None else mask[which])
         bit = np.left_shift(np.int64(1), ties % KEY_BITS)
         word = ties // KEY_BITS
