@@ -8,10 +8,12 @@ Usage::
 Everything runs on one core: the BLAS thread pool is limited to one thread (threadpoolctl,
 else OPENBLAS_NUM_THREADS=1 set before numpy loads).
 
-* Speed: for every built-in solver, the median time of one ``solve`` call (validation,
-  normalisation, template, eigenvectors, two Gauss–Newton steps on the real solutions,
-  residuals) and the time per instance of ``solve_batch`` on ``--batch`` instances
-  (``residuals=False``), on random point pairs in [−1, 1]⁴.
+* Speed: for every built-in solver, the mean CPU time (``time.process_time``, so that other
+  processes on the machine do not count) of one ``solve`` call (validation, normalisation,
+  template, eigenvectors, residuals) and the CPU time per instance of ``solve_batch`` on
+  ``--batch`` instances (``residuals=False``), on random point pairs in [−1, 1]⁴; both for
+  the raw solver (``refine=0``, the paper's 1 ms figure) and the default (``refine=2``, two
+  Gauss–Newton steps on the real solutions).
 * Accuracy of f+E+λ on ``--scenes`` noise-free scenes of Section 5.2
   (:mod:`tropdeg.experiments.scenes`): the real solution closest to the truth; the median and
   99th percentile of log10 of the relative errors of λ and f, and the failure rate (no real
@@ -19,8 +21,8 @@ else OPENBLAS_NUM_THREADS=1 set before numpy loads).
 * PoseLib's ``shared_focal_relpose_6pt`` (C++, via its Python bindings) against ``fEf`` on
   the same 6-point scenes (the scenes' right image undistorted and seen through the left
   camera's f): accuracy of f for both and the speed ratio.
-* The issue's targets as ratios: f+E+λ per call / 1 ms, f+E+λ batched throughput / 5000 per
-  second, fEf batched per instance / (3 × PoseLib per call).
+* The issue's targets as ratios, raw and default: f+E+λ per call / 1 ms, 5000 per second /
+  f+E+λ batched throughput, fEf batched per instance / (3 × PoseLib per call, CPU time).
 """
 
 from __future__ import annotations
@@ -69,34 +71,43 @@ def _shared_focal_pairs(scenes):  # type: ignore[no-untyped-def]
     return pairs
 
 
-def speed(names: list[str], batch: int, calls: int, seed: int) -> dict[str, tuple[float, float]]:
+def speed(
+    names: list[str], batch: int, calls: int, seed: int
+) -> dict[str, dict[int, tuple[float, float]]]:
+    """CPU time (time.process_time) per call and per instance batched, raw and refined."""
     from tropdeg.solvers import builtin_solver
 
     rng = np.random.default_rng(seed)
-    out = {}
-    print(f"{'solver':7} {'template':>9} {'|B|':>4} {'per call':>10} {'batched':>10} {'ratio':>6}")
+    out: dict[str, dict[int, tuple[float, float]]] = {}
+    print(
+        f"{'solver':7} {'template':>9} {'|B|':>4} {'refine':>6} {'per call':>10} "
+        f"{'batched':>10} {'ratio':>6}"
+    )
     for name in names:
         solver = builtin_solver(name)
         n = solver.problem.n_pairs
         pairs = rng.uniform(-1, 1, size=(batch, n, 2, 2))
-        for b in range(3):
-            solver.solve(pairs[b])
-        times = []
-        for b in range(calls):
-            t0 = time.perf_counter()
-            solver.solve(pairs[b % batch])
-            times.append(time.perf_counter() - t0)
-        per_call = float(np.median(times))
-        solver.solve_batch(pairs[:8], residuals=False)
-        t0 = time.perf_counter()
-        solver.solve_batch(pairs, residuals=False)
-        per_inst = (time.perf_counter() - t0) / batch
-        shape = "×".join(map(str, solver.template.shape))
-        print(
-            f"{name:7} {shape:>9} {solver.n_solutions:4d} {per_call * 1e6:8.0f}µs "
-            f"{per_inst * 1e6:8.0f}µs {per_call / per_inst:5.1f}×"
-        )
-        out[name] = (per_call, per_inst)
+        out[name] = {}
+        for refine in (0, 2):
+            for b in range(3):
+                solver.solve(pairs[b], refine=refine)
+            times = []
+            for b in range(calls):
+                t0 = time.process_time()
+                solver.solve(pairs[b % batch], refine=refine)
+                times.append(time.process_time() - t0)
+            # process_time ticks coarsely on some systems: the mean, not the median
+            per_call = float(np.mean(times))
+            solver.solve_batch(pairs[:8], residuals=False, refine=refine)
+            t0 = time.process_time()
+            solver.solve_batch(pairs, residuals=False, refine=refine)
+            per_inst = (time.process_time() - t0) / batch
+            shape = "×".join(map(str, solver.template.shape))
+            print(
+                f"{name:7} {shape:>9} {solver.n_solutions:4d} {refine:6d} "
+                f"{per_call * 1e6:8.0f}µs {per_inst * 1e6:8.0f}µs {per_call / per_inst:5.1f}×"
+            )
+            out[name][refine] = (per_call, per_inst)
     return out
 
 
@@ -124,7 +135,7 @@ def accuracy(n_scenes: int, seed: int) -> None:
         )
 
 
-def poselib_peer(n_scenes: int, seed: int, ours_batched: float | None) -> float | None:
+def poselib_peer(n_scenes: int, seed: int) -> float | None:
     try:
         import poselib
     except ImportError:
@@ -138,13 +149,13 @@ def poselib_peer(n_scenes: int, seed: int, ours_batched: float | None) -> float 
     pairs = _shared_focal_pairs(scenes)
     left = np.concatenate([pairs[:, :, 0, :], np.ones((n, 6, 1))], axis=-1)
     right = np.concatenate([pairs[:, :, 1, :], np.ones((n, 6, 1))], axis=-1)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     theirs = [poselib.shared_focal_relpose_6pt(right[b], left[b]) for b in range(n)]
-    pl_call = (time.perf_counter() - t0) / n
+    pl_call = (time.process_time() - t0) / n
     solver = builtin_solver("fEf")
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     ours = solver.solve_batch(pairs)
-    our_batch = (time.perf_counter() - t0) / n
+    our_batch = (time.process_time() - t0) / n
     err_pl, err_ours = [], []
     for b in range(n):
         fs = np.array([ip.camera1.focal() for ip in theirs[b]])
@@ -187,14 +198,23 @@ def main(argv: list[str] | None = None) -> int:
     times = speed(names, args.batch, args.calls, args.seed)
     if "fEl" in names:
         accuracy(args.scenes, args.seed)
-    pl = poselib_peer(args.scenes, args.seed, times.get("fEf", (None, None))[1])
-    print("\ntargets (ratios < 1 meet them)")
+    pl = poselib_peer(args.scenes, args.seed)
+    print("\ntargets (ratios < 1 meet them; refine 0 is the raw solver, 2 the default)")
     if "fEl" in times:
-        call, inst = times["fEl"]
-        print(f"  f+E+λ per call / 1 ms: {call / 1e-3:.2f}")
-        print(f"  5000 per second / f+E+λ batched throughput ({1 / inst:.0f}/s): {5000 * inst:.2f}")
+        for refine in (0, 2):
+            call, inst = times["fEl"][refine]
+            print(f"  refine {refine}: f+E+λ per call / 1 ms: {call / 1e-3:.2f}")
+            print(
+                f"  refine {refine}: 5000 per second / f+E+λ batched throughput "
+                f"({1 / inst:.0f}/s): {5000 * inst:.2f}"
+            )
     if pl is not None and "fEf" in times:
-        print(f"  fEf batched / (3 × PoseLib per call): {times['fEf'][1] / (3 * pl):.2f}")
+        for refine in (0, 2):
+            inst = times["fEf"][refine][1]
+            print(
+                f"  refine {refine}: fEf batched ({inst * 1e6:.0f} µs) / (3 × PoseLib per call, "
+                f"{pl * 1e6:.0f} µs): {inst / (3 * pl):.2f}"
+            )
     return 0
 
 
