@@ -27,7 +27,7 @@ START = time.perf_counter()
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import tropdeg  # noqa: E402
-from tropdeg import native  # noqa: E402
+from tropdeg.engine import native  # noqa: E402
 from tropdeg.models.config import radial  # noqa: E402
 
 CONFIGS = {

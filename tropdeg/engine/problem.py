@@ -69,6 +69,7 @@ from tropdeg.tropical.fan import Face, Fan, _independent_rays
 class NotGeneric(Exception):
     """The translate ξ is not generic for this fan and configuration (a tie occurred)."""
 
+
 @dataclass(frozen=True)
 class Term:
     """One point of trop(X_[u]) ∩ (ξ + L): the maximal cone σ, the tie set T, its weight."""
@@ -81,6 +82,7 @@ class Term:
     @property
     def weight(self) -> int:
         return self.multiplicity * self.det
+
 
 @dataclass(frozen=True)
 class IntersectionCount:
@@ -97,8 +99,10 @@ class IntersectionCount:
     def total(self) -> int:
         return sum(t.weight for t in self.terms)
 
+
 # A point of some V(G): its tie set T and its coordinates (w, s) ∈ Q^{n+1+r} as a column.
 Point = tuple[tuple[int, ...], flint.fmpq_mat]
+
 
 class Problem:
     """The data shared by all faces: the matrix of Φ and the translate ξ."""
@@ -171,6 +175,7 @@ class Problem:
             return None
         return best_j, point + direction * best
 
+
 def face_basis(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
     """:func:`independent_generators`, memoised on the fan (it depends only on the face)."""
     bases = fan.memo.face_bases
@@ -178,9 +183,11 @@ def face_basis(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
         bases[rays] = independent_generators(fan, rays)
     return bases[rays]
 
+
 def independent_generators(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
     """Lineality basis plus a maximal independent subset of the rays: a basis of span(G)."""
     return tuple(fan.lineality) + tuple(fan.rays[i] for i in _independent_rays(fan, rays))
+
 
 def terms_of(
     fan: Fan,
@@ -205,12 +212,14 @@ def terms_of(
         terms.append(Term(idx, tied, fan.multiplicities[idx], det // index[idx]))
     return IntersectionCount(tuple(int(x) for x in xi), tuple(terms), engine)
 
+
 def dimension_error(config: Configuration) -> DimensionError:
     return DimensionError(
         "dim X_[u] is smaller than dim X + r: Φ(w, s)_(i,a) = w_i + <a, s> is not "
         f"injective on span(σ) × R^{config.r} for any maximal cone σ of trop(X); "
         "remove dependent parameters or distort more coordinates"
     )
+
 
 def some_cone_injective(problem: Problem, top: Sequence[Face]) -> bool:
     for face in top:
@@ -219,9 +228,11 @@ def some_cone_injective(problem: Problem, top: Sequence[Face]) -> bool:
             return True
     return False
 
+
 def submatrix(a: flint.fmpq_mat, rows: Sequence[int]) -> flint.fmpq_mat:
     cols = a.ncols()
     return flint.fmpq_mat(len(rows), cols, [a[j, c] for j in rows for c in range(cols)])
+
 
 def nullspace_vector(m: flint.fmpq_mat) -> flint.fmpq_mat:
     """A nonzero vector of the null space of an integer matrix m (the first basis vector)."""
@@ -231,6 +242,7 @@ def nullspace_vector(m: flint.fmpq_mat) -> flint.fmpq_mat:
     if nullity == 0:
         raise NotGeneric("the tight rows leave no direction to move")
     return flint.fmpq_mat(cols, 1, [basis[c, 0] for c in range(cols)])
+
 
 def first_vertex(problem: Problem, a_face: flint.fmpq_mat, emb: flint.fmpq_mat) -> Point:
     """A vertex of P_G for the lineality face, by descent from a feasible point.

@@ -64,10 +64,9 @@ def count(
     for idx, points in enumerate(below):
         if points:
             a_face = problem.phi * problem.embedding(levels[-1][idx])
-            found.extend(
-                (idx, tied, abs(int(submatrix(a_face, tied).det()))) for tied, _ in points
-            )
+            found.extend((idx, tied, abs(int(submatrix(a_face, tied).det()))) for tied, _ in points)
     return terms_of(fan, xi, found, "rational")
+
 
 def _face_points(
     problem: Problem,
@@ -89,6 +88,7 @@ def _face_points(
                     entering.append(step)
     return _vertices_in_relint(problem, face, a_face, emb, entering, whole)
 
+
 def _enter(
     problem: Problem,
     a_face: flint.fmpq_mat,
@@ -109,6 +109,7 @@ def _enter(
         return None
     j, vertex = step
     return tuple(sorted((*tied, j))), vertex
+
 
 def _vertices_in_relint(
     problem: Problem,
