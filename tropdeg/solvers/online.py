@@ -2,8 +2,9 @@
 
 For a batch of null-space bases K (eq. (26)) the coefficients of the generators in γ are
 computed (:mod:`tropdeg.solvers.expand`) and scattered into the s × (s + |B|) template
-A'_D = [A_E A_R | A_B].  Solving [A_E A_R] Z = A_B (LU with partial pivoting, stacked) gives,
-in the last |R| rows of Z, the normal forms r ≡ −Z_r · B of the reducible monomials
+A'_D = [A_E A_R | A_B].  Solving [A_E A_R] Z = A_B (LU with partial pivoting: one LAPACK
+getrf per instance on the whole template for large templates, stacked solves for small ones)
+gives, in the last |R| rows of Z, the normal forms r ≡ −Z_r · B of the reducible monomials
 r = γ_a·b.  The action matrix M_a has the columns NF(γ_a·b_j) in the basis B, so that for a
 solution p the vector v = (b(p))_b satisfies M_aᵀ v = γ_a(p) v (Stickelberger's theorem,
 [35, Thm 2.6]); the eigenvectors of M_aᵀ, scaled so that the entry of the monomial 1 is 1,
