@@ -5,11 +5,14 @@ compiler the build of this one file is skipped (``optional=True``) and tropdeg r
 algorithm in numpy, exactly, only slower.
 """
 
-from setuptools import Extension, find_packages, setup
+from setuptools import Extension, find_namespace_packages, setup
 
 setup(
-    # Every package under tropdeg/ is found; the shipped fans live in the top-level fans/.
-    packages=[*find_packages(include=["tropdeg", "tropdeg.*"]), "tropdeg.fans"],
+    # Every package under tropdeg/ is found, data folders too; the shipped fans live in fans/.
+    packages=[
+        *find_namespace_packages(include=["tropdeg", "tropdeg.*"], exclude=["*.__pycache__"]),
+        "tropdeg.fans",
+    ],
     package_dir={"tropdeg.fans": "fans"},
     ext_modules=[
         Extension(
