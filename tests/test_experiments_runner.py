@@ -18,6 +18,7 @@ import pytest
 from tropdeg.errors import ExperimentError, OutputError
 from tropdeg.experiments import report, runner, scenes
 from tropdeg.experiments.runner import Experiment
+from tropdeg.solvers.camera import focal_squared_27
 
 pytest.importorskip("pyarrow")  # results files are parquet
 
@@ -86,7 +87,7 @@ def test_counts_on_known_solutions() -> None:
     sol = runner.Solutions(x, lam, real, np.ones((4, 5), bool), np.zeros(4, bool))
     cols = runner.count_solutions(sol, s.f, s.lam)
     assert list(cols["n_real"]) == [3] * 4
-    f2 = scenes.focal_from_x(x[:, 2].real)
+    f2 = focal_squared_27(x[:, 2].real)
     assert list(cols["n_positive_f"]) == list(2 + (f2 > 0))
     assert np.all(cols["err_f"] < 1e-12)
     assert np.all(cols["err_lambda"] < 1e-12)

@@ -7,6 +7,7 @@ import pytest
 
 from tropdeg.experiments import scenes
 from tropdeg.experiments.scenes import SCENARIOS, SceneError, generate
+from tropdeg.solvers.camera import focal_squared_27
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
@@ -55,7 +56,7 @@ def test_noise_has_the_stated_pixel_scale() -> None:
 def test_formula_27_recovers_f() -> None:
     for scenario in SCENARIOS:
         s = generate(scenario, 200, seed=2)
-        np.testing.assert_allclose(np.sqrt(scenes.focal_from_x(s.X)), s.f, rtol=1e-9)
+        np.testing.assert_allclose(np.sqrt(focal_squared_27(s.X)), s.f, rtol=1e-9)
 
 
 def test_cameras_look_at_the_centre() -> None:

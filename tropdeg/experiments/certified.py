@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tropdeg.errors import ToolError
+from tropdeg.solvers.camera import formula_27
 
 GRID_BITS = 12
 """Data are rounded to multiples of 2^-12 (2.4e-4 units, 0.12 pixels; the rounding error's
@@ -107,17 +108,7 @@ def fel_system(pairs: NDArray[np.float64]) -> FelSystem:
         for b in range(a + 1, 5):
             for c in range(b + 1, 5):
                 polys.append(_det3(cols[a], cols[b], cols[c]))
-    num = x23 * x31**2 + x23 * x32**2 - 2 * x21 * x31 * x33 - 2 * x22 * x32 * x33 - x23 * x33**2
-    dnm = (
-        2 * x11 * x13 * x21
-        + 2 * x12 * x13 * x22
-        - x11**2 * x23
-        - x12**2 * x23
-        + x13**2 * x23
-        + x21**2 * x23
-        + x22**2 * x23
-        + x23**3
-    )
+    num, dnm = formula_27(x11, x12, x13, x21, x22, x23, x31, x32, x33)
     polys.append(s * dnm - num)
     out = []
     for p in polys:

@@ -207,7 +207,9 @@ def count_solutions(sol: Solutions, f_true: np.ndarray, lam_true: np.ndarray) ->
     real = sol.real & ~sol.failed[:, None]
     x = np.where(real[..., None, None], sol.X.real, np.nan)
     lam = np.where(real, sol.lam.real, np.nan)
-    f2 = scene_mod.focal_from_x(x)
+    from tropdeg.solvers.camera import focal_squared_27
+
+    f2 = focal_squared_27(x)
     positive = real & np.isfinite(f2) & (f2 > 0)
     with np.errstate(invalid="ignore"):
         f = np.where(positive, np.sqrt(np.where(positive, f2, 1.0)), np.nan)

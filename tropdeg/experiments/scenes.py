@@ -310,26 +310,3 @@ def epipolar_residuals(scenes: Scenes) -> Array:
     left, right = lifted(scenes.pairs, scenes.lam)
     val = np.einsum("bni,bij,bnj->bn", left, scenes.X, right)
     return val / (np.linalg.norm(left, axis=-1) * np.linalg.norm(right, axis=-1))
-
-
-def focal_from_x(x: Array) -> Array:
-    """f² from X by formula (27) (Lemma 5.1); (…, 3, 3) → (…).
-
-    NaN-free: a zero denominator gives ±inf or NaN as numpy does; callers test ``f² > 0``.
-    """
-    x11, x12, x13 = x[..., 0, 0], x[..., 0, 1], x[..., 0, 2]
-    x21, x22, x23 = x[..., 1, 0], x[..., 1, 1], x[..., 1, 2]
-    x31, x32, x33 = x[..., 2, 0], x[..., 2, 1], x[..., 2, 2]
-    num = x23 * x31**2 + x23 * x32**2 - 2 * x21 * x31 * x33 - 2 * x22 * x32 * x33 - x23 * x33**2
-    den = (
-        2 * x11 * x13 * x21
-        + 2 * x12 * x13 * x22
-        - x11**2 * x23
-        - x12**2 * x23
-        + x13**2 * x23
-        + x21**2 * x23
-        + x22**2 * x23
-        + x23**3
-    )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return num / den

@@ -20,6 +20,8 @@ scenes of Section 5.2, whose optical axes meet).  f is reported positive (√f²
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from tropdeg.errors import SolverError
@@ -129,11 +131,11 @@ def null_space(c: np.ndarray, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarra
     return np.swapaxes(vh[:, d:, :].conj(), 1, 2), deficient
 
 
-def focal_squared_27(x: np.ndarray) -> np.ndarray:
-    """f² of formula (27) for X = diag(1/f, 1/f, 1)·E (Lemma 5.1), X of shape (..., 3, 3)."""
-    x11, x12, x13 = x[..., 0, 0], x[..., 0, 1], x[..., 0, 2]
-    x21, x22, x23 = x[..., 1, 0], x[..., 1, 1], x[..., 1, 2]
-    x31, x32, x33 = x[..., 2, 0], x[..., 2, 1], x[..., 2, 2]
+def formula_27(
+    x11: Any, x12: Any, x13: Any, x21: Any, x22: Any, x23: Any, x31: Any, x32: Any, x33: Any
+) -> tuple[Any, Any]:
+    """(numerator, denominator) of f² = num / den in formula (27), for X = diag(1/f, 1/f, 1)·E
+    (Lemma 5.1); the entries may lie in any commutative ring (floats, arrays, polynomials)."""
     num = x23 * x31**2 + x23 * x32**2 - 2 * x21 * x31 * x33 - 2 * x22 * x32 * x33 - x23 * x33**2
     den = (
         2 * x11 * x13 * x21
@@ -145,6 +147,13 @@ def focal_squared_27(x: np.ndarray) -> np.ndarray:
         + x22**2 * x23
         + x23**3
     )
+    return num, den
+
+
+def focal_squared_27(x: np.ndarray) -> np.ndarray:
+    """f² of formula (27) for X of shape (..., 3, 3); a zero denominator gives ±inf or NaN as
+    numpy does, so callers test ``f² > 0``."""
+    num, den = formula_27(*(x[..., i, j] for i in range(3) for j in range(3)))
     with np.errstate(divide="ignore", invalid="ignore"):
         return num / den
 
