@@ -64,16 +64,7 @@ def tropical_variety(spec: str | Path | Model, progress: Progress | None = None)
         return _whole_space(model)
     if is_builtin(model):
         return _load_builtin(model.name)
-    from tropdeg.tropical.user_fan import fan_key  # user models only
-
-    key = fan_key(model)
-    path = fan_cache.user_fan_path(key)
-    if not path.exists():
-        _compute_user_fan(model, path, progress)
-    record = fan_cache.read_fan(path)
-    fan_cache.check_identity(record, model.ideal_hash(), model.variables, key=key)
-    variety = _from_record(model, record)
-    check_vanishing(model, variety.fan, str(path))
+    variety = _from_record(model, _user_fan(model, progress))
     model.check_declared(dim=variety.fan.dim - 1)
     if model.degree is not None:  # a declared degree, also when the fan comes from the cache
         from tropdeg.degree import degree_of_x
@@ -98,22 +89,29 @@ def describe(spec: str | Path | Model, progress: Progress | None = None) -> FanD
     if model.name == "P8" and not model.equations:
         v = _whole_space(model)
         return FanDescription(model, v.summary, v.provenance, v.source)
-    if is_builtin(model):
-        path = fan_cache.builtin_fan_path(model.name)
-        if not path.exists():
-            raise _missing_builtin(path)
-    else:
-        from tropdeg.tropical.user_fan import fan_key
-
-        key = fan_key(model)
-        path = fan_cache.user_fan_path(key)
-        if not path.exists():
-            _compute_user_fan(model, path, progress)
-        record = fan_cache.read_fan(path)
-        fan_cache.check_identity(record, model.ideal_hash(), model.variables, key=key)
-        check_vanishing(model, record.fan.in_convention(Convention.MIN), str(path))
+    if not is_builtin(model):
+        record = _user_fan(model, progress)
+        return FanDescription(model, record.summary, record.provenance, str(record.path))
+    path = fan_cache.builtin_fan_path(model.name)
+    if not path.exists():
+        raise _missing_builtin(path)
     header = fan_cache.read_header(path)
     return FanDescription(model, header.get("summary", {}), header["provenance"], str(path))
+
+
+def _user_fan(model: Model, progress: Progress | None) -> fan_cache.FanRecord:
+    """A user model's trop(X) in the min convention, from the cache (computed with gfan on
+    first use), checked against the model: the identity it records and tropical vanishing."""
+    from tropdeg.tropical.user_fan import fan_key  # user models only
+
+    key = fan_key(model)
+    path = fan_cache.user_fan_path(key)
+    if not path.exists():
+        _compute_user_fan(model, path, progress)
+    record = fan_cache.read_fan(path, Convention.MIN)
+    fan_cache.check_identity(record, model.ideal_hash(), model.variables, key=key)
+    check_vanishing(model, record.fan, str(path))
+    return record
 
 
 def _missing_builtin(path: Path) -> CacheError:
