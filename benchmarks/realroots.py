@@ -62,7 +62,7 @@ def main() -> int:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from tropdeg.experiments import report, runner
 
-    chunk = args.chunk_size or (10 if args.certify else 5000)
+    chunk = args.chunk_size or runner.default_chunk_size(args.certify)
     exp = runner.Experiment(
         scenario=args.scenario,
         runs=args.runs,

@@ -139,7 +139,9 @@ def cmd_realroots(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.workers <= 0:
         raise ExperimentError(f"--workers must be a positive integer, not {args.workers}")
-    chunk = args.chunk_size if args.chunk_size is not None else (10 if args.certify else 5000)
+    chunk = args.chunk_size
+    if chunk is None:  # an explicit 0 stays an error of Experiment's
+        chunk = runner.default_chunk_size(args.certify)
     exp = runner.Experiment(
         scenario=args.scenario,
         runs=args.runs,

@@ -70,6 +70,17 @@ CERTIFIED_COLUMNS: dict[str, str] = {
 MINIMAL_POINTS = 7
 
 
+#: Scenes per chunk: a float chunk takes seconds, a certified one (msolve, ~1.5 s a scene) a
+#: quarter of a minute, so an interrupted run loses little either way.
+CHUNK_SIZE = 5000
+CERTIFIED_CHUNK_SIZE = 10
+
+
+def default_chunk_size(certify: bool) -> int:
+    """The chunk size of an experiment that does not choose one."""
+    return CERTIFIED_CHUNK_SIZE if certify else CHUNK_SIZE
+
+
 @dataclass(frozen=True)
 class Experiment:
     """What to run; two runs of equal experiments give identical files."""
@@ -78,7 +89,7 @@ class Experiment:
     runs: int
     seed: int
     solver: str = "fEl"
-    chunk_size: int = 5000
+    chunk_size: int = CHUNK_SIZE
     sigma: float | None = None
     certify: bool = False
     msolve_timeout: float = 120.0
