@@ -364,16 +364,7 @@ class Configuration:
         the roles of the two cameras.
         """
         n = self.n_coordinates
-        if (
-            isinstance(perm, str)
-            or not isinstance(perm, Sequence)
-            or not all(_is_int(p) for p in perm)
-            or sorted(perm) != list(range(n))
-        ):
-            raise ConfigError(
-                f"{_fmt_vector(perm)} is not a permutation of 0..{n - 1}; give each coordinate "
-                "index exactly once"
-            )
+        _check_permutation(perm, n, "coordinate")
         new: list[tuple[Vector, ...]] = [()] * n
         for i, p in enumerate(perm):
             new[p] = self.sets[i]
@@ -382,16 +373,7 @@ class Configuration:
     def permuted_parameters(self, perm: Sequence[int]) -> Configuration:
         """Reorder the parameters: new parameter perm[k] is old parameter k (names move too)."""
         r = self.r
-        if (
-            isinstance(perm, str)
-            or not isinstance(perm, Sequence)
-            or not all(_is_int(p) for p in perm)
-            or sorted(perm) != list(range(r))
-        ):
-            raise ConfigError(
-                f"{_fmt_vector(perm)} is not a permutation of 0..{r - 1}; give each parameter "
-                "index exactly once"
-            )
+        _check_permutation(perm, r, "parameter")
         names = [""] * r
         for k, p in enumerate(perm):
             names[p] = self.parameters[k]
@@ -470,6 +452,20 @@ def _check_size(r: int, sets: object) -> None:
                 f"the sets list {total} exponent vectors; tropdeg handles at most "
                 f"{MAX_COORDINATES} coordinates of X_[u]"
             )
+
+
+def _check_permutation(perm: object, n: int, what: str) -> None:
+    """Refuse anything but a permutation of 0..n-1 (of coordinate or parameter indices)."""
+    if (
+        isinstance(perm, str)
+        or not isinstance(perm, Sequence)
+        or not all(_is_int(p) for p in perm)
+        or sorted(perm) != list(range(n))
+    ):
+        raise ConfigError(
+            f"{_fmt_vector(perm)} is not a permutation of 0..{n - 1}; give each {what} "
+            "index exactly once"
+        )
 
 
 def _check_shift(vector: object, r: int) -> Vector:
