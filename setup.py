@@ -1,8 +1,9 @@
-"""Build the optional C kernels of the batched engine (everything else is in pyproject.toml).
+"""Build the optional C kernels (everything else is in pyproject.toml).
 
-``tropdeg/engine/_kernels.c`` is plain C loaded with ctypes (:mod:`tropdeg.engine.native`).  Without a C
-compiler the build of this one file is skipped (``optional=True``) and tropdeg runs the same
-algorithm in numpy, exactly, only slower.
+``tropdeg/engine/_kernels.c`` (the batched engine, :mod:`tropdeg.engine.native`) and
+``tropdeg/solvers/_online.c`` (the solvers' online stage, :mod:`tropdeg.solvers.native`) are
+plain C loaded with ctypes.  Without a C compiler their build is skipped (``optional=True``)
+and tropdeg runs the same algorithms in numpy, only slower.
 """
 
 from setuptools import Extension, find_namespace_packages, setup
@@ -20,6 +21,13 @@ setup(
             sources=["tropdeg/engine/_kernels.c"],
             extra_compile_args=["-O3", "-std=c11"],
             optional=True,
-        )
-    ]
+        ),
+        Extension(
+            "tropdeg.solvers._online",
+            sources=["tropdeg/solvers/_online.c"],
+            depends=["tropdeg/solvers/_online_body.h"],
+            extra_compile_args=["-O3", "-std=c11"],
+            optional=True,
+        ),
+    ],
 )

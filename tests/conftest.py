@@ -13,6 +13,7 @@ import shutil
 import pytest
 
 from tropdeg.engine import native
+from tropdeg.solvers import native as solver_native
 
 TOOLS = {
     "gfan": lambda: shutil.which(os.environ.get("TROPDEG_GFAN", "gfan")) is not None,
@@ -20,6 +21,7 @@ TOOLS = {
     "macaulay2": lambda: shutil.which(os.environ.get("TROPDEG_M2", "M2")) is not None,
     "normaliz": lambda: importlib.util.find_spec("PyNormaliz") is not None,
     "kernels": lambda: native.library() is not None,
+    "solver_kernels": lambda: solver_native.library() is not None,
 }
 
 

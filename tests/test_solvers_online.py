@@ -72,27 +72,22 @@ def test_batched_equals_per_call(name: str, refine_steps: int) -> None:
 
 
 # The real solutions of one instance (numpy seed 2026, pairs uniform in [-1, 1]^4) as the
-# implementation before the speed work of issue 12 (commit cb63a31) gave them: f+E+λ's real
-# λ, and the shared focal length's real f (where f² > 0), sorted; refine = 0 and 2.
+# implementation before the speed work of issue 12 (commit cb63a31) gave them after two
+# Gauss–Newton steps: f+E+λ's real λ, and the shared focal length's real f (where f² > 0),
+# sorted.  They are the exact solutions to about 1e-12.
 PREVIOUS = {
-    ("fEl", 0): [
-        -7.18052229484165, -4.78180374835182, -3.03867025988904, -2.05409961100306,
-        -2.01560332050574, -1.99907639761397, -1.83403571938116, -1.26423668662742,
-        -1.26320034407493, -1.11987513678213, -1.08570261569682, -0.585900245890066,
-        15.8400849585628,
-    ],
-    ("fEl", 2): [
+    "fEl": [
         -7.18052229515278, -4.78180374835187, -3.03867025988898, -2.05409961099972,
         -2.01560332050165, -1.99907639761394, -1.83403571938062, -1.26423668662742,
         -1.26320034407483, -1.11987513678217, -1.0857026156969, -0.585900245889241,
         15.8400849585115,
     ],
-    ("fEf", 0): [0.0695630312561953, 0.226901012831788, 0.248068235968756, 0.410401063885711],
-    ("fEf", 2): [0.0695630309071639, 0.226901012823098, 0.248068235966449, 0.410401063884441],
+    "fEf": [0.0695630309071639, 0.226901012823098, 0.248068235966449, 0.410401063884441],
 }  # fmt: skip
 
 
-@pytest.mark.parametrize(("name", "refine_steps"), list(PREVIOUS))
+@pytest.mark.parametrize("name", list(PREVIOUS))
+@pytest.mark.parametrize("refine_steps", [0, 2])
 def test_same_solutions_as_the_previous_implementation(name: str, refine_steps: int) -> None:
     solver = builtin_solver(name)
     pairs = np.random.default_rng(2026).uniform(-1, 1, size=(solver.problem.n_pairs, 2, 2))
@@ -101,7 +96,7 @@ def test_same_solutions_as_the_previous_implementation(name: str, refine_steps: 
         got = sorted(float(d["lambda"]) for d in sols)
     else:
         got = sorted(float(d["f"]) for d in sols if d["f"] is not None)
-    # eigenvector solutions agree to rounding (their own error is ~1e-10 here); the refined
-    # ones to 1e-12
-    tol = 1e-8 if refine_steps == 0 else 1e-12
-    np.testing.assert_allclose(got, PREVIOUS[(name, refine_steps)], rtol=tol)
+    # refined, they agree to 1e-12; the raw eigenvector solutions agree within their own
+    # error, below 5e-8 here (the worst, fEf's f ≈ 0.0696, is 1.3e-8 off from the C kernel
+    # and 5e-9 from numpy, which eliminate in different orders)
+    np.testing.assert_allclose(got, PREVIOUS[name], rtol=1e-12 if refine_steps else 5e-8)

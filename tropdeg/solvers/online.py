@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from tropdeg.errors import SolverError
+from tropdeg.solvers import native
 from tropdeg.solvers.expand import Expander, PolyEval
 from tropdeg.solvers.problem import Camera, Coordinate, Problem
 
@@ -243,6 +244,13 @@ class Template:
         return np.array(pos, dtype=np.intp), np.array(src, dtype=np.intp)
 
     @cached_property
+    def _program(self) -> native.Program:
+        """The template compiled for the C kernel, its indices checked."""
+        program = native.Program.compile(self)
+        program.check(len(self.problem.variables))
+        return program
+
+    @cached_property
     def _action(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(basis targets, basis sources, reducible targets, reducible rows) of M_a."""
         bindex = {b: i for i, b in enumerate(self.basis)}
@@ -302,6 +310,10 @@ class Template:
         ``failed[b]`` is True where the leading block is singular or the eigenvectors are not
         finite; those rows of m are NaN (never a guess).
         """
+        if self.e_rank < 0 and method == "lu" and kernel.dtype in (np.float64, np.complex128):
+            lib = native.library()
+            if lib is not None:
+                return native.run(lib, self._program, kernel)
         batch = kernel.shape[0]
         s = len(self.rows)
         # a chunk of instances whose templates take about 16 MB, so that they stay in cache
@@ -315,6 +327,42 @@ class Template:
                 np.concatenate([f for _, f in parts], axis=0),
             )
         nb = len(self.basis)
+        act, failed = self._action_matrices(kernel, method)
+        bad = ~np.all(np.isfinite(act.reshape(batch, -1)), axis=1)
+        failed |= bad
+        act[failed] = np.eye(nb)
+        _, vecs = np.linalg.eig(act)
+        # γ_l = Σ_b conj(v_b) v_{γ_l b} / Σ_b |v_b|² over the pairs b, γ_l·b in B: the ratio
+        # v_{γ_l}/v_1 weighted towards the largest entries of the eigenvector
+        gammas = np.empty((batch, self.n, nb), dtype=np.result_type(vecs.dtype, np.complex128))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            flat = self._extract_flat
+            if flat is not None:
+                src, dst, starts = flat
+                vs = vecs[:, src, :]
+                num = np.add.reduceat(vs.conj() * vecs[:, dst, :], starts, axis=1)
+                den = np.add.reduceat(vs.real**2 + vs.imag**2, starts, axis=1)
+                gammas[...] = num / den
+            else:
+                for j, (src, dst) in enumerate(self._extract):
+                    vs, vd = vecs[:, src, :], vecs[:, dst, :]
+                    gammas[:, j, :] = np.sum(vs.conj() * vd, axis=1) / np.sum(
+                        np.abs(vs) ** 2, axis=1
+                    )
+        homog = np.concatenate([gammas, np.ones((batch, 1, nb), dtype=gammas.dtype)], axis=1)
+        m = np.einsum("bjl,bls->bsj", kernel.astype(homog.dtype), homog)
+        bad = ~np.all(np.isfinite(m.reshape(batch, -1)), axis=1)
+        failed |= bad
+        m[failed] = np.nan
+        return m, failed
+
+    def _action_matrices(self, kernel: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray]:
+        """The transposed action matrices M_aᵀ (B, |B|, |B|) in numpy, and a failure flag.
+
+        The same steps as the C kernel (:mod:`tropdeg.solvers.native`): expand, fill, solve
+        [A_E A_R] Z = A_B for the last |R| rows of Z, and set M_a from them.
+        """
+        batch, s, nb = kernel.shape[0], len(self.rows), len(self.basis)
         coefs = np.concatenate(self.expander.expand(kernel), axis=1)
         pos, src = self._fill
         dtype = np.result_type(kernel.dtype, np.float64)
@@ -355,33 +403,7 @@ class Template:
         m_act = np.zeros((batch, nb, nb), dtype=dtype)
         m_act[:, bi, bj] = 1.0
         m_act[:, :, rj] = -np.swapaxes(zr[:, rq, :], 1, 2)
-        bad = ~np.all(np.isfinite(m_act.reshape(batch, -1)), axis=1)
-        failed |= bad
-        m_act[failed] = np.eye(nb)
-        _, vecs = np.linalg.eig(np.swapaxes(m_act, 1, 2))
-        # γ_l = Σ_b conj(v_b) v_{γ_l b} / Σ_b |v_b|² over the pairs b, γ_l·b in B: the ratio
-        # v_{γ_l}/v_1 weighted towards the largest entries of the eigenvector
-        gammas = np.empty((batch, self.n, nb), dtype=np.result_type(vecs.dtype, np.complex128))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            flat = self._extract_flat
-            if flat is not None:
-                src, dst, starts = flat
-                vs = vecs[:, src, :]
-                num = np.add.reduceat(vs.conj() * vecs[:, dst, :], starts, axis=1)
-                den = np.add.reduceat(vs.real**2 + vs.imag**2, starts, axis=1)
-                gammas[...] = num / den
-            else:
-                for j, (src, dst) in enumerate(self._extract):
-                    vs, vd = vecs[:, src, :], vecs[:, dst, :]
-                    gammas[:, j, :] = np.sum(vs.conj() * vd, axis=1) / np.sum(
-                        np.abs(vs) ** 2, axis=1
-                    )
-        homog = np.concatenate([gammas, np.ones((batch, 1, nb), dtype=gammas.dtype)], axis=1)
-        m = np.einsum("bjl,bls->bsj", kernel.astype(homog.dtype), homog)
-        bad = ~np.all(np.isfinite(m.reshape(batch, -1)), axis=1)
-        failed |= bad
-        m[failed] = np.nan
-        return m, failed
+        return np.swapaxes(m_act, 1, 2), failed
 
 
 LU_ROWS = 40

@@ -1,0 +1,296 @@
+"""The C kernel of the online stage (``tropdeg/solvers/_online.c``), loaded with ctypes.
+
+For a batch of null-space bases K (eq. (26)) one call of :func:`run` does the whole online
+stage of :meth:`Template.solve_kernels <tropdeg.solvers.online.Template.solve_kernels>`: it
+expands the generators, fills the template, eliminates it (LU with partial pivoting that
+skips the template's exact zeros), forms M_aᵀ, takes its eigenvectors with LAPACK's
+dgeev/zgeev (the function pointers of :mod:`scipy.linalg.cython_lapack`) and returns the
+points m = K (γ, 1).  The numpy path of :mod:`tropdeg.solvers.online` computes the same (and
+is what runs without a C compiler, or with ``TROPDEG_KERNELS=numpy``); the tests compare
+the two.
+
+:class:`Program` is the template compiled into the index arrays the kernel reads;
+:meth:`Program.check` checks every index against the sizes the C code relies on before the
+call (a broken template is an :class:`~tropdeg.errors.InternalError`, never a wild write).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from tropdeg import _clib
+from tropdeg.errors import InternalError
+
+if TYPE_CHECKING:
+    from tropdeg.solvers.online import Template
+
+ABI = 2
+
+_I64 = ctypes.c_int64
+_PTR = ctypes.c_void_p
+_ARGS = [
+    *[_I64, _I64, _I64, _PTR],  # batch, width, k, kernel
+    *[_I64, *[_PTR] * 5, _PTR, _PTR],  # n_nodes, deg, parent, var, off, msize, up, up_off
+    *[_I64, _PTR, _PTR, _PTR, _I64],  # n_terms, out, node, coef, n_coef
+    *[_I64, _PTR, _PTR, _I64, _I64, _I64],  # n_fill, pos, src, s, w, nr
+    *[_I64, _PTR, _PTR, _I64, _PTR, _PTR],  # n_red, row, red, n_one, one_row, one_col
+    *[_PTR, _I64, _PTR, _PTR, _PTR],  # geev, n_gamma, ex_src, ex_dst, ex_start
+    *[_PTR] * 9,  # buf, coef, a, z, mat, rows, lo, hi, eig
+    *[_PTR] * 3,  # act, points, failed
+]
+_SIGNATURES = {"online_real": _ARGS, "online_complex": _ARGS}
+
+
+@cache
+def _load() -> tuple[ctypes.CDLL | None, str]:
+    lib, why = _clib.load(
+        Path(__file__).resolve().parent, "_online", "tropdeg_online_abi", ABI, _SIGNATURES
+    )
+    if lib is not None:
+        lib.online_eig_scratch.argtypes = [_I64, _I64]
+        lib.online_eig_scratch.restype = _I64
+    return lib, why
+
+
+@cache
+def _geev() -> tuple[int, int]:
+    """Addresses of LAPACK's dgeev and zgeev (the C functions of scipy.linalg.cython_lapack)."""
+    from scipy.linalg import cython_lapack
+
+    name = ctypes.pythonapi.PyCapsule_GetName
+    name.restype, name.argtypes = ctypes.c_char_p, [ctypes.py_object]
+    pointer = ctypes.pythonapi.PyCapsule_GetPointer
+    pointer.restype, pointer.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+    out = []
+    for routine in ("dgeev", "zgeev"):
+        capsule = cython_lapack.__pyx_capi__[routine]
+        out.append(int(pointer(capsule, name(capsule))))
+    return out[0], out[1]
+
+
+def library() -> ctypes.CDLL | None:
+    """The loaded kernel, or None (not built, out of date, or TROPDEG_KERNELS=numpy)."""
+    return _load()[0]
+
+
+def status() -> str:
+    """'C kernels' or 'numpy (…why…)', for messages and benchmarks."""
+    return _load()[1]
+
+
+def reload() -> None:
+    """Forget the loaded kernel, e.g. after changing TROPDEG_KERNELS."""
+    _load.cache_clear()
+
+
+def _ints(values: object) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(values, dtype=np.int64).ravel())
+
+
+@dataclass(frozen=True)
+class Program:
+    """A template compiled for the kernel (see the comment at the top of ``_online.c``)."""
+
+    k: int
+    node_deg: np.ndarray
+    node_parent: np.ndarray
+    node_var: np.ndarray
+    node_off: np.ndarray
+    msize: np.ndarray
+    up: np.ndarray
+    up_off: np.ndarray
+    term_out: np.ndarray
+    term_node: np.ndarray
+    term_coef: np.ndarray
+    n_coef: int
+    fill_pos: np.ndarray
+    fill_src: np.ndarray
+    s: int
+    w: int
+    nr: int
+    act_row: np.ndarray
+    act_red: np.ndarray
+    act_one_row: np.ndarray
+    act_one_col: np.ndarray
+    ex_src: np.ndarray
+    ex_dst: np.ndarray
+    ex_start: np.ndarray
+
+    @classmethod
+    def compile(cls, tpl: Template) -> Program:
+        ex = tpl.expander
+        k = ex.k
+        dmax = len(ex.level_monos) - 1
+        msize = [len(h) for h in ex.hom]
+        # nodes: the monomials of degree 1..dmax, numbered level by level
+        first = np.cumsum([0, 0, *[len(ex.level_monos[d]) for d in range(1, dmax + 1)]])
+        deg, parent, var = [], [], []
+        for d in range(1, dmax + 1):
+            for a in range(len(ex.level_monos[d])):
+                deg.append(d)
+                parent.append(-1 if d == 1 else int(first[d - 1] + ex.parent[d - 1][a]))
+                var.append(int(ex.var[d - 1][a]))
+        sizes = [msize[d] for d in deg]
+        node_off = np.cumsum([0, *sizes])
+        # up[d][t, c]: the index among degree d of α_t + e_c, α_t of degree d − 1
+        index = [{m: i for i, m in enumerate(h)} for h in ex.hom]
+        tables = [np.zeros((0, k), dtype=np.int64)] * 2
+        for d in range(2, dmax + 1):
+            up = [
+                [index[d][tuple(a + (b == c) for b, a in enumerate(alpha))] for c in range(k)]
+                for alpha in ex.hom[d - 1]
+            ]
+            tables.append(np.array(up, dtype=np.int64).reshape(-1, k))
+        up_off = np.cumsum([0, *[t.size for t in tables[:-1]]])
+        # the generators' coefficients, concatenated in the order of Template.used
+        gen_off = np.cumsum([0, *[len(sl) for sl in ex.slots]])
+        term_out, term_node, term_coef = [], [], []
+        for d, members in ex.by_degree.items():
+            for i, row in zip(members, ex.gen_matrix[d], strict=True):
+                for a, c in row:
+                    term_out.append(int(gen_off[i]))
+                    term_node.append(int(first[d] + a))
+                    term_coef.append(float(c))
+        s, w = tpl.shape
+        pos, src = tpl._fill  # column-major positions j·s + r
+        bj, bi, rj, rq = tpl._action
+        pairs = tpl._extract
+        ex_start = np.cumsum([0, *[len(src) for src, _ in pairs]])
+        return cls(
+            k=k,
+            node_deg=_ints(deg),
+            node_parent=_ints(parent),
+            node_var=_ints(var),
+            node_off=_ints(node_off),
+            msize=_ints(msize),
+            up=_ints(np.concatenate([t.ravel() for t in tables])),
+            up_off=_ints(up_off),
+            term_out=_ints(term_out),
+            term_node=_ints(term_node),
+            term_coef=np.array(term_coef, dtype=np.float64),
+            n_coef=int(gen_off[-1]),
+            fill_pos=_ints((pos % s) * w + pos // s),
+            fill_src=_ints(src),
+            s=s,
+            w=w,
+            nr=len(tpl.reducible),
+            act_row=_ints(rj),
+            act_red=_ints(rq),
+            act_one_row=_ints(bj),
+            act_one_col=_ints(bi),
+            ex_src=_ints(np.concatenate([src for src, _ in pairs])),
+            ex_dst=_ints(np.concatenate([dst for _, dst in pairs])),
+            ex_start=_ints(ex_start),
+        )
+
+    def check(self, width: int) -> None:
+        """Every index the C code follows lies inside its array (else an internal error)."""
+        n = len(self.node_deg)
+        nb, dmax = self.w - self.s, len(self.msize) - 1
+        ok = (
+            _within(self.node_deg, 1, dmax + 1)
+            and _within(self.node_var, 0, width)
+            and all(
+                (d == 1 and p == -1) or (0 <= p < n and self.node_deg[p] == d - 1)
+                for p, d in zip(self.node_parent.tolist(), self.node_deg.tolist(), strict=True)
+            )
+            and np.array_equal(np.diff(self.node_off), self.msize[self.node_deg])
+            and bool(self.msize[1] == self.k)
+            and all(
+                self.up_off[d] + self.msize[d - 1] * self.k <= len(self.up)
+                and _within(
+                    self.up[self.up_off[d] : self.up_off[d] + self.msize[d - 1] * self.k],
+                    0,
+                    int(self.msize[d]),
+                )
+                for d in range(2, dmax + 1)
+            )
+            and _within(self.term_node, 0, n)
+            and bool(
+                np.all(self.term_out + self.msize[self.node_deg[self.term_node]] <= self.n_coef)
+            )
+            and _within(self.term_out, 0, self.n_coef)
+            and _within(self.fill_pos, 0, self.s * self.w)
+            and _within(self.fill_src, 0, self.n_coef)
+            and 0 < self.nr <= self.s < self.w
+            and _within(self.act_row, 0, nb)
+            and _within(self.act_red, 0, self.nr)
+            and _within(self.act_one_row, 0, nb)
+            and _within(self.act_one_col, 0, nb)
+            and len(self.ex_start) == self.k
+            and bool(np.all(np.diff(self.ex_start) >= 0))
+            and self.ex_start[-1] == len(self.ex_src) == len(self.ex_dst)
+            and _within(self.ex_src, 0, nb)
+            and _within(self.ex_dst, 0, nb)
+        )
+        if not ok:
+            raise InternalError("the compiled solver template indexes outside its arrays")
+
+
+def _within(a: np.ndarray, lo: int, hi: int) -> bool:
+    return not a.size or (int(a.min()) >= lo and int(a.max()) < hi)
+
+
+def run(
+    lib: ctypes.CDLL, program: Program, kernel: np.ndarray, points: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points m (B, |B|, N+1) of X_[u] ∩ L for kernels (B, N+1, k), and a failure flag.
+
+    ``failed[b]`` is True where a pivot of the leading block is exactly zero, M_aᵀ or a point
+    is not finite, or LAPACK's eigensolver fails; those points are NaN.  With
+    ``points=False`` the first array is instead the transposed action matrices M_aᵀ
+    (B, |B|, |B|) (undefined where ``failed``), for comparison with the numpy path.
+    ``kernel`` is float64 or complex128.
+    """
+    p = program
+    batch, width, k = kernel.shape
+    if k != p.k:
+        raise InternalError(f"the template expects {p.k} null-space columns, not {k}")
+    complex_ = np.iscomplexobj(kernel)
+    dtype = np.complex128 if complex_ else np.float64
+    kern = np.ascontiguousarray(kernel, dtype=dtype)
+    coef = p.term_coef.astype(dtype)
+    nb = p.w - p.s
+    if points:
+        act, pts = None, np.empty((batch, nb, width), dtype=np.complex128)
+        geev = _geev()[1 if complex_ else 0]
+    else:
+        act, pts, geev = np.empty((batch, nb, nb), dtype=dtype), None, 0
+    failed = np.zeros(batch, dtype=np.uint8)
+    buf = np.empty(int(p.node_off[-1]), dtype=dtype)
+    gen = np.empty(p.n_coef, dtype=dtype)
+    a = np.empty(p.s * p.w, dtype=dtype)
+    z = np.empty(p.nr * nb, dtype=dtype)
+    mat = np.empty(nb * nb, dtype=dtype)
+    rows = np.empty(p.s, dtype=np.uintp)
+    lo = np.empty(p.s, dtype=np.int64)
+    hi = np.empty(p.s, dtype=np.int64)
+    eig = np.empty(int(lib.online_eig_scratch(nb, k)), dtype=np.float64)
+    fn = lib.online_complex if complex_ else lib.online_real
+
+    def ptr(x: np.ndarray | None) -> int | None:
+        return None if x is None else x.ctypes.data
+
+    code = fn(
+        batch, width, k, ptr(kern),
+        len(p.node_deg), ptr(p.node_deg), ptr(p.node_parent), ptr(p.node_var),
+        ptr(p.node_off), ptr(p.msize), ptr(p.up), ptr(p.up_off),
+        len(p.term_out), ptr(p.term_out), ptr(p.term_node), ptr(coef), p.n_coef,
+        len(p.fill_pos), ptr(p.fill_pos), ptr(p.fill_src), p.s, p.w, p.nr,
+        len(p.act_row), ptr(p.act_row), ptr(p.act_red),
+        len(p.act_one_row), ptr(p.act_one_row), ptr(p.act_one_col),
+        geev or None, k - 1, ptr(p.ex_src), ptr(p.ex_dst), ptr(p.ex_start),
+        ptr(buf), ptr(gen), ptr(a), ptr(z), ptr(mat), ptr(rows), ptr(lo), ptr(hi), ptr(eig),
+        ptr(act), ptr(pts), ptr(failed),
+    )  # fmt: skip
+    if code != 0:
+        raise InternalError(f"the online kernel returned {code}")
+    out = pts if points else act
+    assert out is not None
+    return out, failed.astype(bool)
