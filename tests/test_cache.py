@@ -12,7 +12,7 @@ import pytest
 from tropdeg.errors import CacheError, FanError
 from tropdeg.models.model import builtin_model
 from tropdeg.tropical import cache
-from tropdeg.tropical.fan import Convention, Fan, LevelArrays
+from tropdeg.tropical.fan import Convention, FaceLattice, Fan
 
 PROVENANCE_KEYS = {
     "gfan_version",
@@ -49,62 +49,133 @@ def test_round_trip(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["line.json.gz"]  # no temporary left
 
 
-def rewrite(path, edit_header, edit_payload):
-    """Apply edits to a cache file's header and payload, with a valid checksum again."""
+def parts(path):
+    """The header (a dict), the payload's JSON line (a dict) and its arrays' bytes."""
     header, _, payload = gzip.decompress(path.read_bytes()).partition(b"\n")
-    header, data = json.loads(header), json.loads(payload)
-    edit_header(header)
-    edit_payload(data)
-    payload = cache.canonical_json(data)
+    meta, _, blob = payload.partition(b"\n")
+    return json.loads(header), json.loads(meta), blob
+
+
+def put(path, header, payload):
+    """Write a cache file of this header and payload (bytes), with a valid checksum again."""
     header["sha256"] = cache.checksum(header, payload)
     path.write_bytes(gzip.compress(cache.canonical_json(header) + b"\n" + payload))
 
 
-def test_face_lattice_arrays_in_the_narrowest_dtype():
-    small = np.array([[-1, 0, 127]])
-    arrays = LevelArrays(small, np.array([[300, -2]]), np.array([[-(2**31) + 1]]), small[None])
-    data = arrays.to_dict()
-    assert [data[k]["dtype"] for k in ("rays", "basis", "facets", "normals")] == [
-        "<i1",
-        "<i2",
-        "<i4",
-        "<i1",
-    ]
-    back = LevelArrays.from_dict(data)
-    for name in ("rays", "basis", "facets", "normals"):
-        assert np.array_equal(getattr(back, name), getattr(arrays, name))
-        assert getattr(back, name).dtype == np.int64
+def rewrite(path, edit_meta=lambda meta: None, edit_blob=lambda blob: blob, version=None):
+    """Edit the payload of a cache file (version 3) and sign it again."""
+    header, meta, blob = parts(path)
+    if version is not None:
+        header["version"] = version
+    edit_meta(meta)
+    put(path, header, cache.canonical_json(meta) + b"\n" + edit_blob(blob))
+
+
+def json_payload(fan, version):
+    """A payload as versions 1 and 2 stored it: JSON, the face-lattice arrays in base64, all
+    int32 (version 1, under "int32") or each in the narrowest of int8, int16, int32."""
+    data = fan.to_dict()
+    levels = []
+    for lvl in fan.face_lattice().arrays:
+        level = {}
+        for name in ("rays", "basis", "facets", "normals"):
+            a = getattr(lvl, name)
+            bound = int(np.abs(a).max()) if a.size else 0
+            dtype = (
+                "<i4"
+                if version == 1
+                else next(t for t in ("<i1", "<i2", "<i4") if bound < 2 ** (8 * int(t[-1]) - 1))
+            )
+            text = base64.b64encode(a.astype(dtype).tobytes()).decode()
+            item = {"shape": list(a.shape)}
+            item.update({"int32": text} if version == 1 else {"dtype": dtype, "base64": text})
+            level[name] = item
+        levels.append(level)
+    data["faces"] = levels
+    data["stabilizer"] = [[1, -2, 1]]
+    return cache.canonical_json(data)
+
+
+def test_arrays_in_the_narrowest_dtype(tmp_path):
+    path = tmp_path / "wide.json.gz"
+    rays = [(1, 0, 0), (0, 300, 0), (0, 0, 2**40)]
+    fan = Fan.create(3, rays, [(1, 1, 1)], [[0], [1], [2]], [1, 1, 1], Convention.MAX)
+    cache.write_fan(path, fan, {})
+    _, meta, _ = parts(path)
+    dtypes = {name: dtype for name, dtype, _ in meta["arrays"]}
+    assert dtypes["rays"] == "<i8"
+    assert dtypes["multiplicities"] == dtypes["1.rays"] == dtypes["1.normal_index"] == "<i1"
+    assert cache.read_fan(path).fan == fan
+    huge = Fan.create(3, [(2**70, 0, 1)], [(1, 1, 1)], [[0]], [1], Convention.MAX)
     with pytest.raises(FanError, match="too large"):
-        LevelArrays(np.array([[2**31]]), small, small, small[None]).to_dict()
+        cache.encode_payload(huge)
 
 
-def test_version_1_files_are_still_read(tmp_path):
-    """Version 1 stored every face-lattice array as int32 under the key "int32"."""
+def test_facet_normals_are_stored_once_per_level():
+    lattice = cache.read_fan(cache.builtin_fan_path("E")).fan.face_lattice()
+    level = lattice.arrays[4]
+    assert len(level.normal_table) < level.normal_index.size // 10
+    assert len(np.unique(level.normal_table, axis=0)) == len(level.normal_table)
+    face = lattice.face(4, 7)
+    assert face.normals == tuple(map(tuple, level.normals[7, : len(face.facets)].tolist()))
+
+
+@pytest.mark.parametrize("version", [1, 2])
+def test_versions_1_and_2_are_still_read(tmp_path, version):
     path = tmp_path / "line.json.gz"
     cache.write_fan(path, line_fan(), {"note": "old"})
-
-    def to_version_1(data):
-        for level in data["faces"]:
-            for item in level.values():
-                raw = base64.b64decode(item.pop("base64"))
-                wide = np.frombuffer(raw, dtype=item.pop("dtype")).astype("<i4")
-                item["int32"] = base64.b64encode(wide.tobytes()).decode()
-
-    rewrite(path, lambda h: h.update(version=1), to_version_1)
-    record = cache.read_fan(path)
-    assert record.fan == line_fan()
-    assert [len(level) for level in record.fan.face_lattice().arrays] == [1, 3]
+    header, _, _ = parts(path)
+    header["version"] = version
+    put(path, header, json_payload(line_fan(), version))
+    for convention in (None, Convention.MIN):
+        record = cache.read_fan(path, convention)
+        assert record.fan == line_fan().in_convention(convention or Convention.MAX)
+        assert record.fan.face_lattice() == FaceLattice.of(record.fan)
+        assert record.stabilizer == ((1, -2, 1),)
 
 
 def test_unknown_version_or_dtype_is_an_error(tmp_path):
     path = tmp_path / "line.json.gz"
     cache.write_fan(path, line_fan(), {})
-    rewrite(path, lambda h: h.update(version=99), lambda d: None)
+    rewrite(path, version=99)
     with pytest.raises(CacheError, match=r"version 99.*regenerate"):
         cache.read_fan(path)
     cache.write_fan(path, line_fan(), {})
-    rewrite(path, lambda h: None, lambda d: d["faces"][1]["rays"].update(dtype="<f8"))
+    rewrite(path, lambda meta: meta["arrays"][2].__setitem__(1, "<f8"))
     with pytest.raises(CacheError, match="unknown dtype"):
+        cache.read_fan(path)
+
+
+def _set_shape(meta, name, shape):
+    for item in meta["arrays"]:
+        if item[0] == name:
+            item[2] = shape
+
+
+@pytest.mark.parametrize(
+    ("edit_meta", "edit_blob", "message"),
+    [
+        (lambda m: None, lambda b: b[:-1], "truncated"),
+        (lambda m: None, lambda b: b + b"\0", "bytes after"),
+        (lambda m: _set_shape(m, "1.rays", [3, -1]), lambda b: b, "bad shape"),
+        (lambda m: _set_shape(m, "1.basis", [1, 3]), lambda b: b, "do not match"),
+        (lambda m: m["arrays"].pop(), lambda b: b[:-3], "normal_index"),
+        (lambda m: None, lambda b: b[:-1] + b"\x05", "normals of a level"),  # not in the table
+        (lambda m: None, lambda b: b[:-1] + b"\xff", "normals of a level"),  # a facet without
+        (lambda m: None, lambda b: b[:12] + b"\x09" + b[13:], "out of range"),  # a cone's ray
+        (lambda m: m.update(convention="sideways"), lambda b: b, "sideways"),
+    ],
+)
+def test_malformed_arrays_are_refused(tmp_path, edit_meta, edit_blob, message):
+    """A damaged or forged payload with a valid checksum is refused with a CacheError.
+
+    The line fan's arrays are 12 bytes of rays and multiplicities, then level 1's rays (the
+    cones, bytes 12-14), basis, facets, normal table and normal index (the last 3 bytes).
+    """
+    path = tmp_path / "line.json.gz"
+    cache.write_fan(path, line_fan(), {})
+    rewrite(path, edit_meta, edit_blob)
+    with pytest.raises(CacheError, match=message):
         cache.read_fan(path)
 
 
@@ -112,9 +183,7 @@ def test_checksum_mismatch_is_an_error(tmp_path):
     path = tmp_path / "line.json.gz"
     cache.write_fan(path, line_fan(), {})
     raw = gzip.decompress(path.read_bytes())
-    path.write_bytes(
-        gzip.compress(raw.replace(b'"multiplicities":[1,1,1]', b'"multiplicities":[1,5,1]'))
-    )
+    path.write_bytes(gzip.compress(raw[:-1] + bytes([raw[-1] ^ 1])))  # one bit of the arrays
     with pytest.raises(CacheError, match="checksum"):
         cache.read_fan(path)
     header, _, payload = raw.partition(b"\n")

@@ -246,9 +246,18 @@ def test_relint_matches_exact_integers():
         ]
         assert 0 not in hw  # random data: no walls
         expected.append(all(v > 0 for v in hw))
-    got = native.relint(lib, faces, normals, facets, a, zs, zc, xi, s, wp)
+    # the normals as a table with an index (tropdeg.tropical.fan.LevelArrays), reversed
+    table = normals.reshape(-1, n)[::-1].copy()
+    index = (n_faces * f - 1 - np.arange(n_faces * f)).reshape(n_faces, f)
+    got = native.relint(lib, faces, table, index, facets, a, zs, zc, xi, s, wp)
     assert got.tolist() == expected and 0 < sum(expected) < k
     wall = np.zeros((1, n), dtype=np.int64)  # w = 0 lies on every wall
     with pytest.raises(native.KernelError) as refused:
-        native.relint(lib, faces[:1], normals, facets, a[:1], wall, zc[:1] * 0, xi, s[:1], wall)
+        native.relint(
+            *(lib, faces[:1], table, index, facets, a[:1], wall, zc[:1] * 0, xi, s[:1], wall)
+        )
     assert refused.value.code == native.TIE
+    outside = np.where(facets >= 0, len(table), -1)  # rows that are not in the table
+    with pytest.raises(native.KernelError) as refused:
+        native.relint(lib, faces, table, outside, facets, a, zs, zc, xi, s, wp)
+    assert refused.value.code == native.INVALID

@@ -6,9 +6,13 @@
  * so nothing here can overflow silently: a result that leaves |x| < 2^62 (the engine's bound
  * for int64 data) is reported (OVERFLOW, a capacity limit of the int64 state).
  *
+ * The inward facet normals of a level of faces are a table of the distinct normals (k rows of
+ * n entries) and, per face g and facet p, the row index[g*f + p] of its normal
+ * (tropdeg/tropical/fan.py, LevelArrays); a row outside the table is INVALID.
+ *
  * Return codes: 0 done, 1 an exact tie (the translate is not generic), 2 a division that
  * leaves a remainder (an internal error), 3 a result that does not fit, 4 a facet normal that
- * is not positive on its face (an internal error).
+ * is not positive on its face, or not in its table (an internal error).
  */
 #include <stdint.h>
 
@@ -22,7 +26,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 6
+#define ABI 7
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -208,24 +212,26 @@ int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const i
  *
  *     w[x] = a[i] * (zs[i, x] + zc[i] * xi[x]) + s[i] * wp[i, x],
  *
- * out[i] = 1 if normals[faces[i], p] . w > 0 for every facet p < f of the face (facets[faces[i],
- * p] >= 0), else 0; a zero on a facet returns TIE (a point on a wall: the translate is not
- * generic).  zs, wp: row i at zs + i*z_item, wp + i*w_item; normals (faces, f, n) and facets
- * (faces, f) contiguous.  Everything is formed in 128 bits; the caller guarantees
- * n * max|normal| * (max|a| * max|zs + zc*xi| + max|s| * max|wp|) < 2^126. */
-int relint(int64_t k, int64_t n, int64_t f, const int64_t *faces, const int64_t *normals,
-           const int64_t *facets, const int64_t *a, const int64_t *zs, int64_t z_item,
-           const int64_t *zc, const int64_t *xi, const int64_t *s, const int64_t *wp,
-           int64_t w_item, int64_t *out) {
+ * out[i] = 1 if h . w > 0 for the normal h = table[index[faces[i], p]] of every facet p < f of
+ * the face (facets[faces[i], p] >= 0), else 0; a zero on a facet returns TIE (a point on a
+ * wall: the translate is not generic).  zs, wp: row i at zs + i*z_item, wp + i*w_item; table
+ * (k_table, n), index and facets (faces, f) contiguous.  Everything is formed in 128 bits; the
+ * caller guarantees n * max|normal| * (max|a| * max|zs + zc*xi| + max|s| * max|wp|) < 2^126. */
+int relint(int64_t k, int64_t n, int64_t f, const int64_t *faces, const int64_t *table,
+           int64_t k_table, const int64_t *index, const int64_t *facets, const int64_t *a,
+           const int64_t *zs, int64_t z_item, const int64_t *zc, const int64_t *xi,
+           const int64_t *s, const int64_t *wp, int64_t w_item, int64_t *out) {
     i128 w[n > 0 ? n : 1];
     for (int64_t i = 0; i < k; i++) {
         const int64_t *z = zs + i * z_item, *d = wp + i * w_item;
         for (int64_t x = 0; x < n; x++)
             w[x] = (i128)a[i] * ((i128)z[x] + (i128)zc[i] * xi[x]) + (i128)s[i] * d[x];
-        const int64_t *h = normals + faces[i] * f * n, *fa = facets + faces[i] * f;
+        const int64_t *fa = facets + faces[i] * f, *ix = index + faces[i] * f;
         int64_t inside = 1;
-        for (int64_t p = 0; p < f; p++, h += n) {
+        for (int64_t p = 0; p < f; p++) {
             if (fa[p] < 0) continue;
+            if (ix[p] < 0 || ix[p] >= k_table) return INVALID;
+            const int64_t *h = table + ix[p] * n;
             i128 hw = 0;
             for (int64_t x = 0; x < n; x++)
                 if (h[x]) hw += (i128)h[x] * w[x];
@@ -316,23 +322,28 @@ static int64_t gcd64(int64_t a, int64_t b) { /* of non-negative a, b; gcd(0, b) 
 }
 
 /* The entering data of a level of faces (tropdeg/engine/batched.py, _level).  For each face
- * g < faces and facet p < f with facets[g*f + p] >= 0, and h(x) = normals[g, p] . prim[x]
- * over the rays x = rays[g*r + k] >= 0 of g (prim: n entries per ray):
+ * g < faces and facet p < f with facets[g*f + p] >= 0, and h(x) = normal . prim[x] over the
+ * rays x = rays[g*r + k] >= 0 of g (prim: n entries per ray; the normal is row index[g*f + p]
+ * of table, k_table rows of n entries):
  *
  *     best[g*f + p] = the first ray of g with the smallest h > 0,
- *     index[g*f + p] = that h / gcd of h over the rays of g;
+ *     index_out[g*f + p] = that h / gcd of h over the rays of g;
  *
  * entries of the other facets p are left alone.  With small != 0 the caller guarantees
- * n * max|normals| * max|prim| < 2^62, and h is formed in int64; otherwise in 128 bits, and
- * it must fit (|h| < 2^62, else OVERFLOW).  An h < 0, or no h > 0, is INVALID. */
+ * n * max|table| * max|prim| < 2^62, and h is formed in int64; otherwise in 128 bits, and
+ * it must fit (|h| < 2^62, else OVERFLOW).  An h < 0, no h > 0, or a row outside the table is
+ * INVALID. */
 int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *rays,
-                const int64_t *facets, const int64_t *normals, const int64_t *prim,
-                int64_t small, int64_t *best, int64_t *index) {
+                const int64_t *facets, const int64_t *table, int64_t k_table,
+                const int64_t *index, const int64_t *prim, int64_t small, int64_t *best,
+                int64_t *index_out) {
     for (int64_t g = 0; g < faces; g++) {
         const int64_t *gr = rays + g * r;
         for (int64_t p = 0; p < f; p++) {
             if (facets[g * f + p] < 0) continue;
-            const int64_t *h = normals + (g * f + p) * n;
+            int64_t row = index[g * f + p];
+            if (row < 0 || row >= k_table) return INVALID;
+            const int64_t *h = table + row * n;
             int64_t low = 0, arg = -1, content = 0;
             for (int64_t k = 0; k < r; k++) {
                 if (gr[k] < 0) continue;
@@ -352,7 +363,7 @@ int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *r
             }
             if (arg < 0) return INVALID;
             best[g * f + p] = arg;
-            index[g * f + p] = low / content;
+            index_out[g * f + p] = low / content;
         }
     }
     return OK;

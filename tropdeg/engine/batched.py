@@ -222,7 +222,8 @@ class _Level:
     of G of h_p, a divisor of [Λ_G : Λ_F + Zρ].
     """
 
-    normals: np.ndarray  # (faces, f_max, n) int64, inward facet normals, zero padded
+    normal_table: np.ndarray  # (k, n) int64, the distinct inward facet normals of the level
+    normal_index: np.ndarray  # (faces, f_max) the row of each facet's normal, −1 padded
     facets: np.ndarray  # (faces, f_max) facet indices one level down, −1 padded
     cof_face: np.ndarray  # (pairs,)
     cof_start: np.ndarray  # (faces one level down + 1,)
@@ -230,7 +231,7 @@ class _Level:
     cof_index: np.ndarray  # (pairs,)
 
     def __post_init__(self) -> None:
-        self.normals_bound = _bound(self.normals)
+        self.normals_bound = _bound(self.normal_table)
         self.rays_bound = _bound(self.cof_rays)
 
 
@@ -590,19 +591,21 @@ class Engine:
             zc = np.zeros(len(idx), dtype=Int) if wide else points.scale[idx]
             try:
                 return native.relint(
-                    *(lib, faces, lvl.normals, lvl.facets, a, zs, zc, self.xi_w, s_j, w_p)
+                    *(lib, faces, lvl.normal_table, lvl.normal_index, lvl.facets, a, zs, zc),
+                    *(self.xi_w, s_j, w_p),
                 )
             except native.KernelError as exc:
                 if exc.code == native.TIE:
                     raise NotGenericBatch("a point lies on a wall of the fan") from None
                 raise InternalError(f"batched engine: relint refused (code {exc.code})") from None
         z, _ = self._w(points, idx)
+        normals = lvl.normal_table[lvl.normal_index[faces]]  # padding: any row, masked below
         if _fits((2, b_dir, b_big, lvl.normals_bound, self.n)):
             w = a[:, None] * z + s_j[:, None] * w_p
-            hz = np.matmul(lvl.normals[faces], w[:, :, None])[:, :, 0]
+            hz = np.matmul(normals, w[:, :, None])[:, :, 0]
         else:
             w = a.astype(object)[:, None] * z.astype(object) + s_j.astype(object)[:, None] * w_p
-            hz = np.sign(_exact_matmul(lvl.normals[faces], w[:, :, None])[:, :, 0]).astype(Int)
+            hz = np.sign(_exact_matmul(normals, w[:, :, None])[:, :, 0]).astype(Int)
         mask = lvl.facets[faces] >= 0
         if np.any((hz == 0) & mask):
             raise NotGenericBatch("a point lies on a wall of the fan")
@@ -987,7 +990,9 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
     found = None
     if lib is not None:  # in C, in 128 bits; numpy if an h_p(ρ) does not fit in int64
         try:
-            found = native.level_pairs(lib, lvl.rays, lvl.facets, lvl.normals, prim_rays)
+            found = native.level_pairs(
+                lib, lvl.rays, lvl.facets, lvl.normal_table, lvl.normal_index, prim_rays
+            )
         except native.KernelError as exc:
             if exc.code == native.INVALID:
                 raise InternalError(
@@ -1006,7 +1011,8 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
     g_idx, p_idx = g_idx[order], p_idx[order]
     start = np.searchsorted(below[order], np.arange(n_below + 1))
     return _Level(
-        lvl.normals,
+        lvl.normal_table,
+        lvl.normal_index,
         lvl.facets,
         g_idx,
         start,

@@ -26,7 +26,7 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
-ABI = 6
+ABI = 7
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -40,14 +40,14 @@ _SIGNATURES = {
     "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 3, _I64, _I64, _PTR, _PTR],
     # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; then the tail
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, _I64, _I64, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
-    # k, n, f; faces, normals, facets, a; zs, z_item; zc, xi, s; wp, w_item; out
-    "relint": [*[_I64] * 3, *[_PTR] * 5, _I64, *[_PTR] * 4, _I64, _PTR],
+    # k, n, f; faces, table, k_table, index, facets, a; zs, z_item; zc, xi, s; wp, w_item; out
+    "relint": [*[_I64] * 3, _PTR, _PTR, _I64, *[_PTR] * 4, _I64, *[_PTR] * 4, _I64, _PTR],
     # n, words, keys, table, cap, fresh, count
     "insert_keys": [_I64, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
     # n, words, keys, table, counts, cap, mult
     "key_counts": [_I64, _I64, _PTR, _PTR, _PTR, _I64, _PTR],
-    # faces, f, r, n; rays, facets, normals, prim; small; best, index
-    "level_pairs": [*[_I64] * 4, *[_PTR] * 4, _I64, _PTR, _PTR],
+    # faces, f, r, n; rays, facets, table, k_table, index, prim; small; best, index_out
+    "level_pairs": [*[_I64] * 4, _PTR, _PTR, _PTR, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
 }
 
 
@@ -236,7 +236,8 @@ def rank_one(
 def relint(
     lib: Any,
     faces: np.ndarray,
-    normals: np.ndarray,
+    table: np.ndarray,
+    index: np.ndarray,
     facets: np.ndarray,
     a: np.ndarray,
     zs: np.ndarray,
@@ -247,14 +248,15 @@ def relint(
 ) -> np.ndarray:
     """Whether w = a·(zs + zc·ξ) + s·wp lies strictly inside every facet of its face (bool, k).
 
-    ``normals`` (faces, f, n) and ``facets`` (faces, f) of one level, −1 padded; the items'
-    ``faces``, ``a``, ``zc``, ``s`` (k,) and ``zs``, ``wp`` (k, n).  A zero on a facet: TIE.
-    The caller bounds every h·w below 2^126.
+    The inward normals of one level are ``table`` (k_table, n) and the row ``index`` (faces, f)
+    of each facet's normal; ``facets`` (faces, f) is −1 padded.  The items' ``faces``, ``a``,
+    ``zc``, ``s`` (k,) and ``zs``, ``wp`` (k, n).  A zero on a facet: TIE; a row outside the
+    table: INVALID.  The caller bounds every h·w below 2^126.
     """
     faces, a, zc, s, xi = (_int64(x) for x in (faces, a, zc, s, xi))
-    normals, facets, zs, wp = (_int64(x) for x in (normals, facets, zs, wp))
-    k, (n_faces, f, n) = len(faces), normals.shape
-    _require(facets.shape == (n_faces, f) and len(xi) == n, "relint: level shapes")
+    table, index, facets, zs, wp = (_int64(x) for x in (table, index, facets, zs, wp))
+    k, (n_faces, f), n = len(faces), facets.shape, table.shape[1]
+    _require(index.shape == (n_faces, f) and len(xi) == n, "relint: level shapes")
     _require(len(a) == len(zc) == len(s) == k, "relint: lengths")
     _require(zs.shape == (k, n) and wp.shape == (k, n), "relint: item shapes")
     _require(_within(faces, n_faces), "relint: a face index")
@@ -263,9 +265,10 @@ def relint(
         (z_item,), (w_item,) = _strides(zs), _strides(wp)
         _run(
             lib.relint(
-                *(k, n, f, faces.ctypes.data, normals.ctypes.data, facets.ctypes.data),
-                *(a.ctypes.data, zs.ctypes.data, z_item, zc.ctypes.data, xi.ctypes.data),
-                *(s.ctypes.data, wp.ctypes.data, w_item, out.ctypes.data),
+                *(k, n, f, faces.ctypes.data, table.ctypes.data, len(table)),
+                *(index.ctypes.data, facets.ctypes.data, a.ctypes.data, zs.ctypes.data, z_item),
+                *(zc.ctypes.data, xi.ctypes.data, s.ctypes.data, wp.ctypes.data, w_item),
+                out.ctypes.data,
             )
         )
     return out.astype(bool)
@@ -341,28 +344,35 @@ def key_counts(lib: Any, keys: np.ndarray) -> np.ndarray:
 
 
 def level_pairs(
-    lib: Any, rays: np.ndarray, facets: np.ndarray, normals: np.ndarray, prim: np.ndarray
+    lib: Any,
+    rays: np.ndarray,
+    facets: np.ndarray,
+    table: np.ndarray,
+    index: np.ndarray,
+    prim: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per face g and facet p of one level: the ray of g with the smallest h_p > 0 on the
     primitive rays ``prim``, and that h_p over the gcd of h_p on the rays of g: (best, index),
     each (faces, f), 0 where facets[g, p] < 0.
 
-    ``rays`` (faces, r) and ``facets`` (faces, f) −1 padded, ``normals`` (faces, f, n).
+    ``rays`` (faces, r) and ``facets`` (faces, f) −1 padded; the normal h_p of facet p of g is
+    row ``index[g, p]`` of ``table`` (k_table, n).
     """
-    rays, facets, normals, prim = (_int64(x) for x in (rays, facets, normals, prim))
+    rays, facets, table, index, prim = (_int64(x) for x in (rays, facets, table, index, prim))
     (faces, r), (_, f) = rays.shape, facets.shape
     n = prim.shape[1]
-    _require(facets.shape[0] == faces and normals.shape == (faces, f, n), "level_pairs: shapes")
+    _require(facets.shape[0] == faces and index.shape == (faces, f), "level_pairs: shapes")
+    _require(table.ndim == 2 and table.shape[1] == n, "level_pairs: the normals' shape")
     _require(not rays.size or int(rays.max()) < len(prim), "level_pairs: a ray index")
     best = np.zeros((faces, f), dtype=np.int64)
-    index = np.zeros((faces, f), dtype=np.int64)
+    ratio = np.zeros((faces, f), dtype=np.int64)
     if faces and f:
-        bound = max(_abs_max(normals), 1) * max(_abs_max(prim), 1) * n
+        bound = max(_abs_max(table), 1) * max(_abs_max(prim), 1) * n
         _run(
             lib.level_pairs(
                 *(faces, f, r, n, rays.ctypes.data, facets.ctypes.data),
-                *(normals.ctypes.data, prim.ctypes.data, int(bound < 2**62)),
-                *(best.ctypes.data, index.ctypes.data),
+                *(table.ctypes.data, len(table), index.ctypes.data, prim.ctypes.data),
+                *(int(bound < 2**62), best.ctypes.data, ratio.ctypes.data),
             )
         )
-    return best, index
+    return best, ratio

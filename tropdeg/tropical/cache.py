@@ -1,14 +1,25 @@
-"""Cached fan files: gzip-compressed JSON with provenance and a checksum.
+"""Cached fan files: gzip-compressed, with provenance and a checksum.
 
-A cache file is gzip-compressed text of two lines.  The first is a JSON header:
-``{"format": "tropdeg-fan", "version": 2, "provenance": {...}, "summary": {...},
-"sha256": "..."}``; the second is the JSON payload: :meth:`Fan.to_dict`, the face lattice
-(so that loading needs no polyhedral computation) and the lattice of the torus stabiliser of
-X.  ``sha256`` is the SHA-256 of the canonical JSON of the header without it, followed by a
-newline and the payload's bytes; it is verified on every load, so any damage gives a
-:class:`CacheError`.  The header alone answers ``tropdeg fan`` without decoding the payload.
-Version 2 stores each face-lattice array in the narrowest of int8, int16 and int32 that holds
-it (a third of the bytes of version 1, which stored int32 and is still read).
+A cache file is gzip-compressed data in two parts.  The first line is a JSON header:
+``{"format": "tropdeg-fan", "version": 3, "provenance": {...}, "summary": {...},
+"sha256": "..."}``; the rest is the payload.  ``sha256`` is the SHA-256 of the canonical JSON
+of the header without it, followed by a newline and the payload's bytes; it is verified on
+every load, so any damage gives a :class:`CacheError`.  The header alone answers
+``tropdeg fan`` without decoding the payload.
+
+The payload of version 3 is one line of JSON — the ambient dimension, the convention, the
+lineality basis, the lattice of the torus stabiliser of X, and the list of arrays with their
+names, little-endian dtypes (the narrowest of int8, int16, int32 and int64 that holds each)
+and shapes — followed by the arrays' raw bytes, in that order: the rays, the multiplicities,
+and per level of the face lattice its rays, basis, facets, and its facet normals as a table
+of the distinct ones with an index (:class:`~tropdeg.tropical.fan.LevelArrays`), so that
+loading needs no polyhedral computation.  The maximal cones are stored once, as the top
+level's rays.
+Reading it is parsing that line and viewing the bytes (``numpy.frombuffer``): every dtype is
+checked against the list above, every shape against the bytes that are there, and nothing
+is ever unpickled or evaluated.  Versions 1 and 2 (still read) stored the payload as JSON,
+the face-lattice arrays in base64: int32 in version 1, the narrowest of int8, int16 and int32
+in version 2; decoding that JSON took longer than the rest of a one-shot degree's load.
 
 Provenance records how the fan was made: the gfan version, the exact commands, the input
 ideal and its hash, the symmetry group and the date.  Writes are atomic (temporary file,
@@ -23,6 +34,7 @@ from __future__ import annotations
 import gzip
 import hashlib
 import json
+import math
 import os
 import tempfile
 import zlib
@@ -31,14 +43,20 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tropdeg.errors import CacheError, FanError
 from tropdeg.lattice import IntMatrix
-from tropdeg.tropical.fan import Convention, FaceLattice, Fan
+from tropdeg.tropical.fan import Convention, FaceLattice, Fan, LevelArrays
 
 FORMAT = "tropdeg-fan"
-VERSION = 2
-# Versions this tropdeg reads: 1 stored every face-lattice array as int32.
-READABLE = (1, 2)
+VERSION = 3
+# Versions this tropdeg reads: 1 and 2 stored the payload as JSON (module docstring).
+READABLE = (1, 2, 3)
+# The little-endian dtypes of the arrays of version 3, each with the bound |x| < bound it holds.
+DTYPES = {"<i1": 2**7, "<i2": 2**15, "<i4": 2**31, "<i8": 2**63}
+# The arrays of one level of the face lattice (tropdeg.tropical.fan.LevelArrays), in order.
+LEVEL_ARRAYS = ("rays", "basis", "facets", "normal_table", "normal_index")
 
 
 def canonical_json(obj: Any) -> bytes:
@@ -79,16 +97,12 @@ def atomic_write_bytes(path: Path, data: bytes, mode: int = 0o644) -> None:
 def write_fan(
     path: Path, fan: Fan, provenance: dict[str, Any], stabilizer: IntMatrix | None = None
 ) -> None:
-    """Write a fan cache file atomically.  The fan is checked for balancing first.
+    """Write a fan cache file (version 3) atomically.  The fan is checked for balancing first.
 
     ``stabilizer`` is the lattice M of the torus stabiliser of X (:mod:`tropdeg.models.torus`).
     """
     fan.check_balanced()
-    data = fan.to_dict()
-    data["faces"] = fan.face_lattice().to_dict()
-    if stabilizer is not None:
-        data["stabilizer"] = [list(v) for v in stabilizer]
-    payload = canonical_json(data)
+    payload = encode_payload(fan, stabilizer)
     header: dict[str, Any] = {
         "format": FORMAT,
         "version": VERSION,
@@ -98,6 +112,102 @@ def write_fan(
     header["sha256"] = checksum(header, payload)
     raw = canonical_json(header) + b"\n" + payload
     atomic_write_bytes(Path(path), gzip.compress(raw, mtime=0))
+
+
+def _narrowest(name: str, a: np.ndarray) -> str:
+    bound = max(int(a.max()), -int(a.min())) if a.size else 0
+    for dtype, top in DTYPES.items():
+        if bound < top:
+            return dtype
+    raise FanError(f"an entry of the fan's {name} is too large for the cache format")
+
+
+def encode_payload(fan: Fan, stabilizer: IntMatrix | None = None) -> bytes:
+    """The payload of version 3 (module docstring): a JSON line, then the arrays' bytes."""
+    n = fan.ambient_dim
+    try:
+        rays = np.array(fan.rays, dtype=np.int64).reshape(len(fan.rays), n)
+        mults = np.array(fan.multiplicities, dtype=np.int64)
+    except OverflowError:
+        raise FanError("an entry of the fan is too large for the cache format") from None
+    arrays = [("rays", rays), ("multiplicities", mults)]
+    for j, lvl in enumerate(fan.face_lattice().arrays):
+        arrays += [(f"{j}.{name}", getattr(lvl, name)) for name in LEVEL_ARRAYS]
+    listed, blobs = [], []
+    for name, a in arrays:
+        dtype = _narrowest(name, a)
+        listed.append([name, dtype, list(a.shape)])
+        blobs.append(a.astype(dtype).tobytes())
+    meta: dict[str, Any] = {
+        "ambient_dim": n,
+        "convention": fan.convention.value,
+        "lineality": [list(v) for v in fan.lineality],
+        "arrays": listed,
+    }
+    if stabilizer is not None:
+        meta["stabilizer"] = [list(v) for v in stabilizer]
+    return canonical_json(meta) + b"\n" + b"".join(blobs)
+
+
+def decode_payload(
+    payload: bytes, convention: Convention | None = None
+) -> tuple[Fan, IntMatrix | None]:
+    """The fan (in ``convention``, if given) and the stabiliser of a version 3 payload.
+
+    Raises FanError, TypeError, ValueError or KeyError on a malformed payload (the caller
+    names the file).
+    """
+    first, _, blob = payload.partition(b"\n")
+    meta = json.loads(first)
+    arrays: dict[str, np.ndarray] = {}
+    offset = 0
+    for name, dtype, shape in meta["arrays"]:
+        if dtype not in DTYPES:
+            raise ValueError(f"unknown dtype {dtype!r} of {name}")
+        if not all(isinstance(x, int) and x >= 0 for x in shape):
+            raise ValueError(f"bad shape {shape!r} of {name}")
+        count = math.prod(shape)
+        size = count * int(dtype[-1])
+        if offset + size > len(blob):
+            raise ValueError(f"the array {name} is truncated")
+        arrays[name] = np.frombuffer(blob, dtype, count, offset).reshape(shape)
+        offset += size
+    if offset != len(blob):
+        raise ValueError("bytes after the last array")
+    stored = Convention(meta["convention"])
+    target = stored if convention is None else convention
+    negate = target is not stored
+    n = meta["ambient_dim"]
+    levels: list[LevelArrays] = []
+    while f"{len(levels)}.rays" in arrays:
+        j = len(levels)
+        rays, basis, facets, table, index = (arrays[f"{j}.{name}"] for name in LEVEL_ARRAYS)
+        if not (
+            rays.ndim == basis.ndim == facets.ndim == table.ndim == 2
+            and basis.shape == (len(rays), j)
+            and len(facets) == len(rays)
+            and table.shape[1] == n
+        ):
+            raise ValueError(f"the arrays of level {j} of the face lattice do not match")
+        # widened first: -(-2^7) does not fit in int8
+        table = np.negative(table, dtype=np.int64) if negate else table.astype(np.int64)
+        rays, basis, facets, index = (a.astype(np.int64) for a in (rays, basis, facets, index))
+        levels.append(LevelArrays(rays, basis, facets, table, index))
+    if not levels:
+        raise ValueError("no face lattice")
+    rays = arrays["rays"].astype(np.int64)
+    fan = Fan.from_face_lattice(
+        n,
+        -rays if negate else rays,
+        meta["lineality"],
+        arrays["multiplicities"],
+        FaceLattice(levels),
+        target,
+    )
+    stabilizer = meta.get("stabilizer")
+    if stabilizer is not None:
+        stabilizer = tuple(tuple(int(x) for x in v) for v in stabilizer)
+    return fan, stabilizer
 
 
 def _damaged(path: Path, what: str) -> CacheError:
@@ -152,20 +262,31 @@ def read_fan(path: Path, convention: Convention | None = None) -> FanRecord:
     """
     header, payload = read_verified(path)
     try:
-        data = json.loads(payload)
-        fan = Fan.from_dict(data)
-        negate = convention is not None and convention is not fan.convention
-        if negate:
-            assert convention is not None
-            fan = fan.in_convention(convention)  # no face lattice yet, so nothing to copy
-        if "faces" in data:
-            fan.set_face_lattice(FaceLattice.from_dict(data["faces"], negate=negate))
-        stabilizer = data.get("stabilizer")
-        if stabilizer is not None:
-            stabilizer = tuple(tuple(int(x) for x in v) for v in stabilizer)
+        if header["version"] >= 3:
+            fan, stabilizer = decode_payload(payload, convention)
+        else:
+            fan, stabilizer = _decode_json_payload(payload, convention)
     except (FanError, TypeError, ValueError, KeyError) as exc:
         raise CacheError(f"fan cache file {path}: {exc}") from None
     return FanRecord(fan, header["provenance"], header.get("summary", {}), stabilizer, Path(path))
+
+
+def _decode_json_payload(
+    payload: bytes, convention: Convention | None
+) -> tuple[Fan, IntMatrix | None]:
+    """The fan and the stabiliser of a payload of version 1 or 2 (JSON)."""
+    data = json.loads(payload)
+    fan = Fan.from_dict(data)
+    negate = convention is not None and convention is not fan.convention
+    if negate:
+        assert convention is not None
+        fan = fan.in_convention(convention)  # no face lattice yet, so nothing to copy
+    if "faces" in data:
+        fan.set_face_lattice(FaceLattice.from_dict(data["faces"], negate=negate))
+    stabilizer = data.get("stabilizer")
+    if stabilizer is not None:
+        stabilizer = tuple(tuple(int(x) for x in v) for v in stabilizer)
+    return fan, stabilizer
 
 
 def read_header(path: Path) -> dict[str, Any]:

@@ -271,6 +271,44 @@ class Fan:
             self.memo.face_lattice = FaceLattice.of(self)
         return self.memo.face_lattice
 
+    @classmethod
+    def from_face_lattice(
+        cls,
+        ambient_dim: int,
+        rays: np.ndarray,
+        lineality: IntMatrix,
+        multiplicities: np.ndarray,
+        lat: FaceLattice,
+        convention: Convention,
+    ) -> Fan:
+        """The fan whose maximal cones are the top level of ``lat`` (a cache file of format
+        3 stores them only there), with ``lat`` installed; validated like any fan.
+
+        ``rays`` (rays, ambient_dim) and ``multiplicities`` (cones,) are integer arrays.  The
+        rays of a maximal cone must come first in its row of the top level, increasing, then
+        only the padding −1.
+        """
+        top = lat.arrays[-1].rays
+        valid = top >= 0
+        lengths = valid.sum(axis=1)
+        if not np.array_equal(valid, np.arange(top.shape[1]) < lengths[:, None]) or np.any(
+            (np.diff(top, axis=1) <= 0) & valid[:, 1:]
+        ):
+            raise FanError("the maximal cones of the face lattice are not sorted and padded")
+        if rays.ndim != 2 or rays.shape[1] != ambient_dim or multiplicities.ndim != 1:
+            raise FanError("the rays or multiplicities of the fan have the wrong shape")
+        cones = tuple(tuple(row[:k]) for row, k in zip(top.tolist(), lengths.tolist(), strict=True))
+        fan = cls(
+            ambient_dim=int(ambient_dim),
+            rays=tuple(map(tuple, rays.tolist())),
+            lineality=tuple(tuple(map(int, v)) for v in lineality),
+            maximal_cones=cones,
+            multiplicities=tuple(multiplicities.tolist()),
+            convention=convention,
+        )
+        fan.memo.face_lattice = lat
+        return fan
+
     def set_face_lattice(self, lat: FaceLattice) -> None:
         """Install a face lattice read from a cache file (it is checked for consistency)."""
         top = lat.arrays[-1].rays
@@ -587,61 +625,83 @@ class LevelArrays:
 
     ``rays`` (F, r_max) and ``facets`` (F, f_max) are padded with −1; ``basis`` (F, j) lists,
     per face of dimension lineality + j, the rays that extend the lineality basis to a basis
-    of its span; ``normals`` (F, f_max, n) holds the inward facet normals, padded with 0.
+    of its span.  The inward facet normals are kept once per level: ``normal_table`` (k, n)
+    holds the distinct normals of the level (E's 90,612 facets of faces of dimension 4 have
+    2,495), and ``normal_index`` (F, f_max) the row of each facet's normal, −1 where
+    ``facets`` is padded.  :attr:`normals` is the (F, f_max, n) array they stand for, padded
+    with 0.  The index is checked against the table and the padding (FanError).
     """
 
     rays: np.ndarray
     basis: np.ndarray
     facets: np.ndarray
-    normals: np.ndarray
+    normal_table: np.ndarray
+    normal_index: np.ndarray
+
+    def __post_init__(self) -> None:
+        index, table = self.normal_index, self.normal_table
+        if (
+            index.shape != self.facets.shape
+            or table.ndim != 2
+            or not np.array_equal(index >= 0, self.facets >= 0)
+            or (index.size and int(index.max()) >= len(table))
+        ):
+            raise FanError("the facet normals of a level do not match its facets")
+
+    @classmethod
+    def of(
+        cls, rays: np.ndarray, basis: np.ndarray, facets: np.ndarray, normals: np.ndarray
+    ) -> LevelArrays:
+        """The level from its normals as one (F, f_max, n) array (entries of padding unread)."""
+        valid = facets >= 0
+        table, inverse = np.unique(normals[valid], axis=0, return_inverse=True)
+        index = np.full(facets.shape, -1, dtype=np.int64)
+        index[valid] = inverse.reshape(-1)
+        return cls(rays, basis, facets, table.reshape(-1, normals.shape[-1]), index)
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        """The inward facet normals (F, f_max, n), padded with 0."""
+        out = np.zeros((*self.normal_index.shape, self.normal_table.shape[1]), dtype=np.int64)
+        valid = self.normal_index >= 0
+        out[valid] = self.normal_table[self.normal_index[valid]]
+        return out
 
     def __len__(self) -> int:
         return int(self.rays.shape[0])
 
-    def to_dict(self) -> dict[str, Any]:
-        """Each array as its shape, its dtype and the base64 of its little-endian bytes.
+    def negated(self) -> LevelArrays:
+        """The same faces with the inward normals of the negated fan (the other convention)."""
+        return LevelArrays(
+            self.rays, self.basis, self.facets, -self.normal_table, self.normal_index
+        )
 
-        The dtype is the narrowest of int8, int16 and int32 that holds the array, so that the
-        facet normals (small entries, most of a face lattice) take a byte each.
-        """
-        out = {}
-        for name in _ARRAY_NAMES:
-            a = getattr(self, name)
-            bound = int(np.abs(a).max()) if a.size else 0
-            dtype = next((t for t, top in _DTYPES.items() if bound < top), None)
-            if dtype is None:
-                raise FanError(f"face lattice entry too large for the cache format ({name})")
-            data = base64.b64encode(a.astype(dtype).tobytes()).decode("ascii")
-            out[name] = {"shape": list(a.shape), "dtype": dtype, "base64": data}
-        return out
+    def same(self, other: LevelArrays) -> bool:
+        """Whether both describe the same faces, facets and normals."""
+        return all(
+            np.array_equal(getattr(self, name), getattr(other, name))
+            for name in ("rays", "basis", "facets", "normals")
+        )
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], negate: bool = False) -> LevelArrays:
-        """Inverse of :meth:`to_dict`; also reads version 1 of the cache format (int32 only).
-
-        With ``negate`` the normals are negated (the face lattice in the other convention,
-        as :meth:`FaceLattice.negated`), in the same pass as their widening to int64.
-        """
+        """A level as versions 1 and 2 of the cache format stored it: each array as its shape
+        and the base64 of its little-endian bytes, as int32 (version 1) or in a dtype of its
+        own (version 2).  With ``negate`` the normals are negated (the other convention)."""
         arrays = {}
-        for name in _ARRAY_NAMES:
+        for name in ("rays", "basis", "facets", "normals"):
             item = data[name]
             if "int32" in item:  # cache format version 1
                 dtype, text = "<i4", item["int32"]
             else:
                 dtype, text = item["dtype"], item["base64"]
-                if dtype not in _DTYPES:
+                if dtype not in ("<i1", "<i2", "<i4"):
                     raise ValueError(f"unknown dtype {dtype!r} of {name}")
             flat = np.frombuffer(base64.b64decode(text, validate=True), dtype=dtype)
-            if negate and name == "normals":  # widened first: -(-2^7) does not fit in int8
-                arrays[name] = np.negative(flat, dtype=np.int64).reshape(item["shape"])
-            else:
-                arrays[name] = flat.astype(np.int64).reshape(item["shape"])
-        return cls(**arrays)
-
-
-_ARRAY_NAMES = ("rays", "basis", "facets", "normals")
-# The little-endian dtypes of the cache format, each with the bound |x| < bound it holds.
-_DTYPES = {"<i1": 2**7, "<i2": 2**15, "<i4": 2**31}
+            arrays[name] = flat.astype(np.int64).reshape(item["shape"])
+        if negate:
+            arrays["normals"] = -arrays["normals"]
+        return cls.of(**arrays)
 
 
 class FaceLattice:
@@ -672,11 +732,18 @@ class FaceLattice:
         return Face(
             tuple(int(x) for x in lvl.rays[index] if x >= 0),
             tuple(int(x) for x in lvl.facets[index, :n_facets]),
-            tuple(tuple(int(c) for c in lvl.normals[index, p]) for p in range(n_facets)),
+            tuple(
+                tuple(lvl.normal_table[lvl.normal_index[index, p]].tolist())
+                for p in range(n_facets)
+            ),
         )
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, FaceLattice) and self.to_dict() == other.to_dict()
+        return (
+            isinstance(other, FaceLattice)
+            and len(self.arrays) == len(other.arrays)
+            and all(a.same(b) for a, b in zip(self.arrays, other.arrays, strict=True))
+        )
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -724,15 +791,13 @@ class FaceLattice:
                             break
                     else:
                         raise InternalError(f"no normal separates facet {f} of {rays}")
-            arrays.append(LevelArrays(rays_arr, basis_arr, facets_arr, normals_arr))
+            arrays.append(LevelArrays.of(rays_arr, basis_arr, facets_arr, normals_arr))
         return cls(arrays)
-
-    def to_dict(self) -> list[dict[str, Any]]:
-        return [lvl.to_dict() for lvl in self.arrays]
 
     @classmethod
     def from_dict(cls, data: list[dict[str, Any]], negate: bool = False) -> FaceLattice:
-        """Inverse of :meth:`to_dict`; with ``negate``, of ``to_dict`` of :meth:`negated`."""
+        """A face lattice as versions 1 and 2 of the cache format stored it
+        (:meth:`LevelArrays.from_dict`); with ``negate``, that of the negated fan."""
         try:
             return cls([LevelArrays.from_dict(lvl, negate) for lvl in data])
         except (TypeError, ValueError, KeyError, binascii.Error) as exc:
@@ -743,9 +808,7 @@ class FaceLattice:
 
     def negated(self) -> FaceLattice:
         """The face lattice of the fan with negated rays (the other convention)."""
-        return FaceLattice(
-            [LevelArrays(lvl.rays, lvl.basis, lvl.facets, -lvl.normals) for lvl in self.arrays]
-        )
+        return FaceLattice([lvl.negated() for lvl in self.arrays])
 
 
 def _independent_rays(fan: Fan, rays: Sequence[int]) -> list[int]:
