@@ -261,3 +261,24 @@ def test_relint_matches_exact_integers():
     with pytest.raises(native.KernelError) as refused:
         native.relint(lib, faces, table, outside, facets, a, zs, zc, xi, s, wp)
     assert refused.value.code == native.INVALID
+
+
+@pytest.mark.parametrize("name", ["E", "G"])
+def test_level_cofaces_match_numpy(name):
+    """The entering pairs of every level, listed by facet, in C and in numpy."""
+    fan = tropical_variety(name).fan
+    arrays = fan.face_lattice().arrays
+    lineality = np.array(fan.lineality, dtype=np.int64).reshape(-1, fan.ambient_dim)
+    _, prim = batched._primitive_modulo_lineality(lineality, np.array(fan.rays, dtype=np.int64))
+    for lvl, below in zip(arrays[1:], arrays[:-1], strict=True):
+        args = (lvl.rays, lvl.facets, lvl.normal_table, lvl.normal_index, prim, len(below))
+        found = native.level_cofaces(native.library(), *args)
+        expected = batched._level_numpy(lvl, len(below), prim)
+        for got, want in zip(found, expected, strict=True):
+            assert np.array_equal(got, want)
+    bad = arrays[2].facets.copy()
+    bad[0, 0] = len(arrays[1])  # a facet that is not a face one level down
+    args = (arrays[2].rays, bad, arrays[2].normal_table, arrays[2].normal_index, prim)
+    with pytest.raises(native.KernelError) as refused:
+        native.level_cofaces(native.library(), *args, len(arrays[1]))
+    assert refused.value.code == native.INVALID

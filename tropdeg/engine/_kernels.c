@@ -26,7 +26,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 7
+#define ABI 8
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -321,26 +321,38 @@ static int64_t gcd64(int64_t a, int64_t b) { /* of non-negative a, b; gcd(0, b) 
     return a;
 }
 
-/* The entering data of a level of faces (tropdeg/engine/batched.py, _level).  For each face
- * g < faces and facet p < f with facets[g*f + p] >= 0, and h(x) = normal . prim[x] over the
- * rays x = rays[g*r + k] >= 0 of g (prim: n entries per ray; the normal is row index[g*f + p]
- * of table, k_table rows of n entries):
+/* The entering data of a level of faces (tropdeg/engine/batched.py, _level): the pairs (g, p)
+ * of a face g < faces and a facet p < f of it (facets[g*f + p] >= 0, a face one level down,
+ * below n_below), listed by that facet.  For each pair, with h(x) = normal . prim[x] over the
+ * rays x = rays[g*r + k] >= 0 of g (prim: n entries per ray; the normal is row
+ * index[g*f + p] of table, k_table rows of n entries):
  *
- *     best[g*f + p] = the first ray of g with the smallest h > 0,
- *     index_out[g*f + p] = that h / gcd of h over the rays of g;
+ *     ray_out[q] = the first ray of g with the smallest h > 0,
+ *     ratio_out[q] = that h / gcd of h over the rays of g,
+ *     face_out[q] = g,
  *
- * entries of the other facets p are left alone.  With small != 0 the caller guarantees
- * n * max|table| * max|prim| < 2^62, and h is formed in int64; otherwise in 128 bits, and
- * it must fit (|h| < 2^62, else OVERFLOW).  An h < 0, no h > 0, or a row outside the table is
- * INVALID. */
-int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *rays,
-                const int64_t *facets, const int64_t *table, int64_t k_table,
-                const int64_t *index, const int64_t *prim, int64_t small, int64_t *best,
-                int64_t *index_out) {
+ * where the pairs on facet F are q = start[F] .. start[F + 1] - 1, in the order of (g, p)
+ * (a counting sort; start has n_below + 1 entries, the outputs one per pair).  With
+ * small != 0 the caller guarantees n * max|table| * max|prim| < 2^62, and h is formed in
+ * int64; otherwise in 128 bits, and it must fit (|h| < 2^62, else OVERFLOW).  An h < 0, no
+ * h > 0, a row outside the table or a facet outside 0 .. n_below - 1 is INVALID. */
+int level_cofaces(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *rays,
+                  const int64_t *facets, const int64_t *table, int64_t k_table,
+                  const int64_t *index, const int64_t *prim, int64_t small, int64_t n_below,
+                  int64_t *start, int64_t *face_out, int64_t *ray_out, int64_t *ratio_out) {
+    for (int64_t b = 0; b <= n_below; b++) start[b] = 0;
+    for (int64_t q = 0; q < faces * f; q++) {
+        int64_t below = facets[q];
+        if (below < 0) continue;
+        if (below >= n_below) return INVALID;
+        start[below + 1]++;
+    }
+    for (int64_t b = 0; b < n_below; b++) start[b + 1] += start[b];
     for (int64_t g = 0; g < faces; g++) {
         const int64_t *gr = rays + g * r;
         for (int64_t p = 0; p < f; p++) {
-            if (facets[g * f + p] < 0) continue;
+            int64_t below = facets[g * f + p];
+            if (below < 0) continue;
             int64_t row = index[g * f + p];
             if (row < 0 || row >= k_table) return INVALID;
             const int64_t *h = table + row * n;
@@ -362,9 +374,14 @@ int level_pairs(int64_t faces, int64_t f, int64_t r, int64_t n, const int64_t *r
                 content = gcd64(content, v);
             }
             if (arg < 0) return INVALID;
-            best[g * f + p] = arg;
-            index_out[g * f + p] = low / content;
+            int64_t q = start[below]++; /* the next slot of this facet */
+            face_out[q] = g;
+            ray_out[q] = arg;
+            ratio_out[q] = low / content;
         }
     }
+    /* the slots were advanced to the start of the next facet: shift back */
+    for (int64_t b = n_below; b > 0; b--) start[b] = start[b - 1];
+    start[0] = 0;
     return OK;
 }

@@ -217,9 +217,10 @@ class _Level:
     """The faces of one dimension, stacked, with what entering them needs.
 
     The pairs (G, p) of a face and one of its facets F are listed by F (``cof_start[F]`` ..
-    ``cof_start[F + 1]``): ``cof_face`` is G, ``cof_rays`` a ray ρ of G off F (primitive modulo
-    the lineality, with the smallest h_p(ρ) > 0), and ``cof_index`` = h_p(ρ) / gcd over the rays
-    of G of h_p, a divisor of [Λ_G : Λ_F + Zρ].
+    ``cof_start[F + 1]``): ``cof_face`` is G, ``cof_ray`` the row of ``rays`` (the fan's rays,
+    primitive modulo the lineality) that is the ray ρ of G off F with the smallest h_p(ρ) > 0,
+    and ``cof_index`` = h_p(ρ) / gcd over the rays of G of h_p, a divisor of
+    [Λ_G : Λ_F + Zρ].  ``rays_bound`` is max |ρ| over the rays ρ of the pairs.
     """
 
     normal_table: np.ndarray  # (k, n) int64, the distinct inward facet normals of the level
@@ -227,12 +228,13 @@ class _Level:
     facets: np.ndarray  # (faces, f_max) facet indices one level down, −1 padded
     cof_face: np.ndarray  # (pairs,)
     cof_start: np.ndarray  # (faces one level down + 1,)
-    cof_rays: np.ndarray  # (pairs, n)
+    cof_ray: np.ndarray  # (pairs,)
     cof_index: np.ndarray  # (pairs,)
+    rays: np.ndarray  # (rays, n), shared by the levels
+    rays_bound: int
 
     def __post_init__(self) -> None:
         self.normals_bound = _bound(self.normal_table)
-        self.rays_bound = _bound(self.cof_rays)
 
 
 @dataclass
@@ -851,7 +853,7 @@ class Engine:
         ext = np.concatenate([self.coords, np.arange(self.width - self.rows, dtype=Int)])
         return _kernel(
             native.enter_walks,
-            *(pt_w, pairs, points.scale, points.state, lvl.cof_rays, ext),
+            *(pt_w, lvl.cof_ray[pairs], points.scale, points.state, lvl.rays, ext),
             *(self.coords[points.ties], self.rows, full, small),
         )
 
@@ -889,7 +891,7 @@ class Engine:
                 slot = np.arange(pad)
                 valid = slot[None, :] < counts[idx][:, None]
                 pair = pairs[np.where(valid, first[idx][:, None] + slot[None, :], 0)]  # (k, pad)
-                rho = np.where(valid[:, :, None], lvl.cof_rays[pair], 0)  # (k, pad, n)
+                rho = np.where(valid[:, :, None], lvl.rays[lvl.cof_ray[pair]], 0)  # (k, pad, n)
                 cidx = self.coords[points.ties[idx]]  # (k, m_F): the coordinates of T
                 rho_t = np.take_along_axis(rho, cidx[:, None, :], axis=2)  # Φ(ρ)_T
                 rates = wide(scale)[:, None, None] * wide(rho[:, :, self.coords]) - np.matmul(
@@ -990,8 +992,9 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
     found = None
     if lib is not None:  # in C, in 128 bits; numpy if an h_p(ρ) does not fit in int64
         try:
-            found = native.level_pairs(
-                lib, lvl.rays, lvl.facets, lvl.normal_table, lvl.normal_index, prim_rays
+            found = native.level_cofaces(
+                *(lib, lvl.rays, lvl.facets, lvl.normal_table, lvl.normal_index, prim_rays),
+                n_below,
             )
         except native.KernelError as exc:
             if exc.code == native.INVALID:
@@ -999,31 +1002,27 @@ def _level(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> _Level:
                     "batched engine: a facet normal is not positive on its face"
                 ) from None
             if exc.code != native.OVERFLOW:
-                raise InternalError(f"batched engine: level_pairs refused ({exc.code})") from None
-    ray_idx, index = found if found is not None else _level_numpy(lvl, prim_rays)
-    # the pairs (G, p), listed by the facet facets[G, p]
-    valid = lvl.facets >= 0
-    g_idx, p_idx = np.nonzero(valid)
-    below = lvl.facets[g_idx, p_idx]
-    if n_below < 2**15:  # numpy's stable sort of 16-bit keys is a radix sort
-        below = below.astype(np.int16)
-    order = np.argsort(below, kind="stable")
-    g_idx, p_idx = g_idx[order], p_idx[order]
-    start = np.searchsorted(below[order], np.arange(n_below + 1))
+                raise InternalError(f"batched engine: level_cofaces refused ({exc.code})") from None
+    start, face, ray, index = found if found is not None else _level_numpy(lvl, n_below, prim_rays)
+    bounds = np.abs(prim_rays).max(axis=1) if prim_rays.size else np.zeros(0, dtype=Int)
+    rays_bound = int(bounds[ray].max()) if len(ray) else 0
     return _Level(
         lvl.normal_table,
         lvl.normal_index,
         lvl.facets,
-        g_idx,
+        face,
         start,
-        np.ascontiguousarray(prim_rays[ray_idx[g_idx, p_idx]]),
-        index[g_idx, p_idx],
+        ray,
+        index,
+        prim_rays,
+        rays_bound,
     )
 
 
-def _level_numpy(lvl: LevelArrays, prim_rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`native.level_pairs` in numpy: per (G, p), the ray ρ of G with the smallest
-    h_p(ρ) > 0 and h_p(ρ) / gcd of h_p over the rays of G (entries of padded p undefined)."""
+def _level_numpy(lvl: LevelArrays, n_below: int, prim_rays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """:func:`native.level_cofaces` in numpy: the pairs (G, p) listed by the facet
+    facets[G, p], and per pair G, the ray ρ of G with the smallest h_p(ρ) > 0 and h_p(ρ) / gcd
+    of h_p over the rays of G: (start, face, ray, index)."""
     valid_rays = lvl.rays >= 0
     g_rays = prim_rays[np.where(valid_rays, lvl.rays, 0)]  # (F, r_max, n)
     h = _matmul(lvl.normals, g_rays.transpose(0, 2, 1))  # (F, f_max, r_max): h_p(ray)
@@ -1036,7 +1035,13 @@ def _level_numpy(lvl: LevelArrays, prim_rays: np.ndarray) -> tuple[np.ndarray, n
     content = np.maximum(np.gcd.reduce(h, axis=2), 1)
     index = h_best // content
     ray_idx = np.take_along_axis(np.where(valid_rays, lvl.rays, 0), best, axis=1)
-    return ray_idx, index
+    # the pairs (G, p), listed by the facet facets[G, p]
+    g_idx, p_idx = np.nonzero(valid)
+    below = lvl.facets[g_idx, p_idx]
+    order = np.argsort(below, kind="stable")
+    g_idx, p_idx = g_idx[order], p_idx[order]
+    start = np.searchsorted(below[order], np.arange(n_below + 1))
+    return start, g_idx, ray_idx[g_idx, p_idx], index[g_idx, p_idx]
 
 
 def _primitive_modulo_lineality(

@@ -4,11 +4,12 @@ They are built when tropdeg is installed with a C compiler (``setup.py``; option
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact
 steps in numpy.  :func:`library` returns None then; :func:`status` says which is in use.
 
-:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`relint`, :func:`key_counts`
-and :class:`KeySet` marshal numpy arrays (int64, last axis contiguous; strides are passed in
-elements), check the shapes and indices the C code relies on, and raise :class:`KernelError`
-with the kernel's return code when it refuses; arguments that break what the C code relies on
-(a bug of the caller) raise :class:`~tropdeg.errors.InternalError` before the call.
+:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`relint`, :func:`key_counts`,
+:func:`level_cofaces` and :class:`KeySet` marshal numpy arrays (int64, last axis contiguous;
+strides are passed in elements), check the shapes and indices the C code relies on, and raise
+:class:`KernelError` with the kernel's return code when it refuses; arguments that break what
+the C code relies on (a bug of the caller) raise :class:`~tropdeg.errors.InternalError` before
+the call.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
-ABI = 7
+ABI = 8
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -46,8 +47,9 @@ _SIGNATURES = {
     "insert_keys": [_I64, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
     # n, words, keys, table, counts, cap, mult
     "key_counts": [_I64, _I64, _PTR, _PTR, _PTR, _I64, _PTR],
-    # faces, f, r, n; rays, facets, table, k_table, index, prim; small; best, index_out
-    "level_pairs": [*[_I64] * 4, _PTR, _PTR, _PTR, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
+    # faces, f, r, n; rays, facets, table, k_table, index, prim; small, n_below; start,
+    # face_out, ray_out, ratio_out
+    "level_cofaces": [*[_I64] * 4, _PTR, _PTR, _PTR, _I64, _PTR, _PTR, _I64, _I64, *[_PTR] * 4],
 }
 
 
@@ -343,36 +345,41 @@ def key_counts(lib: Any, keys: np.ndarray) -> np.ndarray:
     return mult
 
 
-def level_pairs(
+def level_cofaces(
     lib: Any,
     rays: np.ndarray,
     facets: np.ndarray,
     table: np.ndarray,
     index: np.ndarray,
     prim: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per face g and facet p of one level: the ray of g with the smallest h_p > 0 on the
-    primitive rays ``prim``, and that h_p over the gcd of h_p on the rays of g: (best, index),
-    each (faces, f), 0 where facets[g, p] < 0.
+    n_below: int,
+) -> tuple[np.ndarray, ...]:
+    """The pairs (g, p) of a face g of one level and a facet p of it, listed by the facet
+    facets[g, p] (one of ``n_below`` faces one level down): (start, face, ray, ratio).
 
-    ``rays`` (faces, r) and ``facets`` (faces, f) −1 padded; the normal h_p of facet p of g is
-    row ``index[g, p]`` of ``table`` (k_table, n).
+    The pairs on facet F are start[F] .. start[F + 1] − 1, in the order of (g, p); for each,
+    ``face`` is g, ``ray`` the ray of g with the smallest h_p > 0 on the primitive rays
+    ``prim`` and ``ratio`` that h_p over the gcd of h_p on the rays of g.  ``rays`` (faces, r)
+    and ``facets`` (faces, f) are −1 padded; the normal h_p is row ``index[g, p]`` of
+    ``table`` (k_table, n).
     """
     rays, facets, table, index, prim = (_int64(x) for x in (rays, facets, table, index, prim))
     (faces, r), (_, f) = rays.shape, facets.shape
     n = prim.shape[1]
-    _require(facets.shape[0] == faces and index.shape == (faces, f), "level_pairs: shapes")
-    _require(table.ndim == 2 and table.shape[1] == n, "level_pairs: the normals' shape")
-    _require(not rays.size or int(rays.max()) < len(prim), "level_pairs: a ray index")
-    best = np.zeros((faces, f), dtype=np.int64)
-    ratio = np.zeros((faces, f), dtype=np.int64)
-    if faces and f:
+    _require(facets.shape[0] == faces and index.shape == (faces, f), "level_cofaces: shapes")
+    _require(table.ndim == 2 and table.shape[1] == n, "level_cofaces: the normals' shape")
+    _require(not rays.size or int(rays.max()) < len(prim), "level_cofaces: a ray index")
+    pairs = int(np.count_nonzero(facets >= 0))
+    start = np.zeros(n_below + 1, dtype=np.int64)
+    face, ray, ratio = (np.empty(pairs, dtype=np.int64) for _ in range(3))
+    if pairs:
         bound = max(_abs_max(table), 1) * max(_abs_max(prim), 1) * n
         _run(
-            lib.level_pairs(
+            lib.level_cofaces(
                 *(faces, f, r, n, rays.ctypes.data, facets.ctypes.data),
                 *(table.ctypes.data, len(table), index.ctypes.data, prim.ctypes.data),
-                *(int(bound < 2**62), best.ctypes.data, ratio.ctypes.data),
+                *(int(bound < 2**62), n_below, start.ctypes.data, face.ctypes.data),
+                *(ray.ctypes.data, ratio.ctypes.data),
             )
         )
-    return best, ratio
+    return start, face, ray, ratio
