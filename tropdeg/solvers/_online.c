@@ -14,6 +14,7 @@
  *   5. back-substitutes the last |R| rows of Z = [A_E A_R]^-1 A_B only;
  *   6. writes the transposed action matrix M_a^T (|B| × |B|);
  *   7. takes its eigenvectors (LAPACK's dgeev or zgeev, from scipy) and the points m.
+ * refine_real (at the end) takes Gauss-Newton steps from real points.
  * failed[b] = 1 where a pivot is exactly zero (a singular leading block), M_a^T or a point is
  * not finite, or LAPACK fails; the points of a failed instance are NaN.
  *
@@ -26,8 +27,17 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* On x86-64 Linux with GCC, the hot functions are built twice, for AVX2 and FMA and for the
+ * baseline, and the loader picks the one the CPU runs (an ifunc): the same source, about a
+ * fifth faster on the template's row updates. */
+#if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && !defined(__clang__)
+#define CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define CLONES
+#endif
+
 /* The version of the calling convention below; tropdeg/solvers/native.py refuses any other. */
-#define ABI 2
+#define ABI 3
 int tropdeg_online_abi(void) { return ABI; }
 
 /* LAPACK's dgeev and zgeev with the C signatures of scipy.linalg.cython_lapack (whose function
@@ -141,3 +151,140 @@ static int eigen_complex(int64_t nb, double complex *mat, const void *geev, doub
 #undef FINITE
 #undef NAME
 #undef EIGEN
+
+/* ---- Gauss-Newton refinement of real points (tropdeg/solvers/online.py: refine) --------- */
+
+/* The polynomials g_i = Σ_t coef[t] Π_{v in vars[start[t] .. start[t + 1])} m_v over their
+ * terms t (of polynomial poly[t]) at m: values val (n_polys) and, if jac is not NULL, the
+ * Jacobian jac (n_polys × width, zeroed here) by prefix and suffix products of each term. */
+static void evaluate(int64_t n_polys, int64_t width, int64_t n_terms, const int64_t *poly,
+                     const double *coef, const int64_t *start, const int64_t *vars,
+                     const double *m, double *val, double *jac, double *pre) {
+    for (int64_t i = 0; i < n_polys; i++) val[i] = 0;
+    if (jac)
+        for (int64_t i = 0; i < n_polys * width; i++) jac[i] = 0;
+    for (int64_t t = 0; t < n_terms; t++) {
+        const int64_t *v = vars + start[t], d = start[t + 1] - start[t];
+        pre[0] = coef[t];
+        for (int64_t i = 0; i < d; i++) pre[i + 1] = pre[i] * m[v[i]];
+        val[poly[t]] += pre[d];
+        if (!jac) continue;
+        double *row = jac + poly[t] * width, suf = 1;
+        for (int64_t i = d - 1; i >= 0; i--) {
+            row[v[i]] += pre[i] * suf;
+            suf *= m[v[i]];
+        }
+    }
+}
+
+static double max_abs(int64_t n, const double *x) {
+    double out = 0;
+    for (int64_t i = 0; i < n; i++) {
+        double a = fabs(x[i]);
+        if (!(a <= out)) out = a; /* NaN propagates */
+    }
+    return out;
+}
+
+/* Solve the n × n system a x = rhs (a overwritten, x in rhs) by Gaussian elimination with
+ * partial pivoting; 1 if a pivot is zero or not finite. */
+static int small_solve(int64_t n, double *a, double *rhs) {
+    for (int64_t c = 0; c < n; c++) {
+        int64_t p = c;
+        for (int64_t i = c + 1; i < n; i++)
+            if (fabs(a[i * n + c]) > fabs(a[p * n + c])) p = i;
+        if (!(fabs(a[p * n + c]) > 0) || !isfinite(a[p * n + c])) return 1;
+        if (p != c) {
+            for (int64_t j = 0; j < n; j++) {
+                double t = a[c * n + j];
+                a[c * n + j] = a[p * n + j], a[p * n + j] = t;
+            }
+            double t = rhs[c];
+            rhs[c] = rhs[p], rhs[p] = t;
+        }
+        for (int64_t i = c + 1; i < n; i++) {
+            double f = a[i * n + c] / a[c * n + c];
+            for (int64_t j = c; j < n; j++) a[i * n + j] -= f * a[c * n + j];
+            rhs[i] -= f * rhs[c];
+        }
+    }
+    for (int64_t c = n - 1; c >= 0; c--) {
+        double s = rhs[c];
+        for (int64_t j = c + 1; j < n; j++) s -= a[c * n + j] * rhs[j];
+        rhs[c] = s / a[c * n + c];
+    }
+    return 0;
+}
+
+/* m = K (γ, 1): K is width × k, γ has k - 1 entries. */
+static void point_of(int64_t width, int64_t k, const double *K, const double *gam, double *m) {
+    for (int64_t j = 0; j < width; j++) {
+        double acc = K[j * k + k - 1];
+        for (int64_t l = 0; l < k - 1; l++) acc += K[j * k + l] * gam[l];
+        m[j] = acc;
+    }
+}
+
+/* For each point p < n_points, of instance which[p] (kernel at kernel + which[p]*width*k):
+ * `steps` Gauss-Newton steps on g_i(K (γ, 1)) = 0 in γ from start[p] (width), over all
+ * polynomials, as online.refine: the normal equations (J^T J + 1e-14 |tr| I) δ = -J^T g with
+ * J = ∇g(m) K[:, :k-1], a non-finite entry of δ not applied; out[p] is the new point if its
+ * largest |g_i| is smaller than at the start (the projection of start[p] onto K), else
+ * start[p].  The polynomials are as in evaluate (max_deg: the largest term degree).
+ * Scratch: n_polys * (width + k + 1) + (k + 2) * k + 2 * width + max_deg + 1 doubles. */
+CLONES int refine_real(int64_t n_points, int64_t width, int64_t k, const double *kernel,
+                const int64_t *which, const double *start, int64_t steps, int64_t n_polys,
+                int64_t n_terms, const int64_t *poly, const double *coef,
+                const int64_t *term_start, const int64_t *vars, double *scratch, double *out) {
+    const int64_t n = k - 1;
+    double *val = scratch, *jac = val + n_polys, *jg = jac + n_polys * width;
+    double *a = jg + n_polys * n, *rhs = a + n * n, *gam = rhs + n, *m = gam + n;
+    double *pre = m + width;
+    for (int64_t p = 0; p < n_points; p++) {
+        const double *K = kernel + which[p] * width * k, *m0 = start + p * width;
+        double *res = out + p * width;
+        /* γ from the least-squares coordinates of m0 in the orthonormal basis K */
+        double last = 0;
+        for (int64_t j = 0; j < width; j++) last += K[j * k + n] * m0[j];
+        for (int64_t l = 0; l < n; l++) {
+            double c = 0;
+            for (int64_t j = 0; j < width; j++) c += K[j * k + l] * m0[j];
+            gam[l] = c / last;
+        }
+        point_of(width, k, K, gam, m);
+        evaluate(n_polys, width, n_terms, poly, coef, term_start, vars, m, val,
+                 steps > 0 ? jac : NULL, pre);
+        double val0 = max_abs(n_polys, val);
+        for (int64_t step = 0; step < steps; step++) {
+            if (step > 0) evaluate(n_polys, width, n_terms, poly, coef, term_start, vars, m, val, jac, pre);
+            for (int64_t i = 0; i < n_polys; i++)
+                for (int64_t l = 0; l < n; l++) {
+                    double acc = 0;
+                    for (int64_t j = 0; j < width; j++) acc += jac[i * width + j] * K[j * k + l];
+                    jg[i * n + l] = acc;
+                }
+            double trace = 0;
+            for (int64_t l = 0; l < n; l++) {
+                double r = 0;
+                for (int64_t i = 0; i < n_polys; i++) r -= jg[i * n + l] * val[i];
+                rhs[l] = r;
+                for (int64_t c = 0; c < n; c++) {
+                    double acc = 0;
+                    for (int64_t i = 0; i < n_polys; i++) acc += jg[i * n + l] * jg[i * n + c];
+                    a[l * n + c] = acc;
+                }
+                trace += a[l * n + l];
+            }
+            for (int64_t l = 0; l < n; l++) a[l * n + l] += 1e-14 * fabs(trace);
+            if (small_solve(n, a, rhs)) break;
+            for (int64_t l = 0; l < n; l++)
+                if (isfinite(rhs[l])) gam[l] += rhs[l];
+            point_of(width, k, K, gam, m);
+        }
+        evaluate(n_polys, width, n_terms, poly, coef, term_start, vars, m, val, NULL, pre);
+        double val1 = max_abs(n_polys, val);
+        int better = isfinite(val1) && val1 < val0;
+        for (int64_t j = 0; j < width; j++) res[j] = better ? m[j] : m0[j];
+    }
+    return 0;
+}

@@ -3,7 +3,7 @@
  * |Re x| + |Im x|), FINITE, EIGEN (the eigenvector step for that type) and NAME (the
  * function). */
 
-int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
+CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
          /* the monomials of the generators, level by level (see _online.c) */
          int64_t n_nodes, const int64_t *node_deg, const int64_t *node_parent,
          const int64_t *node_var, const int64_t *node_off, const int64_t *msize,

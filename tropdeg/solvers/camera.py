@@ -327,6 +327,6 @@ def essential_from_x(problem: Problem, x: np.ndarray, f: np.ndarray | None) -> n
             e = k[..., :, None] * e
         if cam.focal in ("right", "both"):
             e = e * k[..., None, :]
-    norm = np.sqrt(np.sum(np.abs(e) ** 2, axis=(-1, -2)))
+    norm = np.sqrt(np.sum(e.real**2 + e.imag**2, axis=(-1, -2)))
     with np.errstate(divide="ignore", invalid="ignore"):
         return e / norm[..., None, None]

@@ -17,6 +17,7 @@ call (a broken template is an :class:`~tropdeg.errors.InternalError`, never a wi
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -29,8 +30,9 @@ from tropdeg.errors import InternalError
 
 if TYPE_CHECKING:
     from tropdeg.solvers.online import Template
+    from tropdeg.solvers.problem import SparsePoly
 
-ABI = 2
+ABI = 3
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -44,7 +46,13 @@ _ARGS = [
     *[_PTR] * 9,  # buf, coef, a, z, mat, rows, lo, hi, eig
     *[_PTR] * 3,  # act, points, failed
 ]
-_SIGNATURES = {"online_real": _ARGS, "online_complex": _ARGS}
+_REFINE_ARGS = [
+    *[_I64, _I64, _I64, _PTR, _PTR, _PTR, _I64, _I64],  # n_points .. steps, n_polys
+    *[_I64, _PTR, _PTR, _PTR, _PTR],  # terms: n, poly, coef, start, vars
+    _PTR,  # scratch
+    _PTR,  # out
+]
+_SIGNATURES = {"online_real": _ARGS, "online_complex": _ARGS, "refine_real": _REFINE_ARGS}
 
 
 @cache
@@ -294,3 +302,93 @@ def run(
     out = pts if points else act
     assert out is not None
     return out, failed.astype(bool)
+
+
+@dataclass(frozen=True)
+class RefineProgram:
+    """Polynomials compiled for ``refine_real``: term t of polynomial ``poly[t]`` is
+    ``coef[t]`` times the product of m_v over ``vars[start[t]:start[t + 1]]``."""
+
+    width: int
+    n_polys: int
+    poly: np.ndarray
+    coef: np.ndarray
+    start: np.ndarray
+    vars: np.ndarray
+
+    @classmethod
+    def compile(cls, polys: Sequence[SparsePoly], width: int) -> RefineProgram:
+        poly, coef, start, variables = [], [], [0], []
+        for i, g in enumerate(polys):
+            for c, e in g:
+                poly.append(i)
+                coef.append(float(c))
+                variables.extend(j for j, a in enumerate(e) for _ in range(a))
+                start.append(len(variables))
+        program = cls(
+            width=width,
+            n_polys=len(polys),
+            poly=_ints(poly),
+            coef=np.array(coef, dtype=np.float64),
+            start=_ints(start),
+            vars=_ints(variables),
+        )
+        program.check()
+        return program
+
+    @property
+    def max_degree(self) -> int:
+        return int(np.diff(self.start).max()) if len(self.poly) else 0
+
+    def check(self) -> None:
+        """Every index the C code follows lies inside its array (else an internal error)."""
+        ok = (
+            len(self.poly) == len(self.coef) == len(self.start) - 1
+            and self.start[0] == 0
+            and bool(np.all(np.diff(self.start) >= 0))
+            and self.start[-1] == len(self.vars)
+            and _within(self.poly, 0, self.n_polys)
+            and _within(self.vars, 0, self.width)
+        )
+        if not ok:
+            raise InternalError("the compiled refinement indexes outside its arrays")
+
+
+def refine_real(
+    lib: ctypes.CDLL,
+    program: RefineProgram,
+    kernel: np.ndarray,
+    which: np.ndarray,
+    start: np.ndarray,
+    steps: int,
+) -> np.ndarray:
+    """Gauss–Newton on real points, as :func:`tropdeg.solvers.online.refine` does.
+
+    ``kernel`` (B, N+1, k) real; point p (``start[p]``, shape (P, N+1)) belongs to instance
+    ``which[p]``.  Returns the refined points (P, N+1), each one replaced only if its largest
+    |g_i| decreased.
+    """
+    p = program
+    batch, width, k = kernel.shape
+    if width != p.width or start.shape[1:] != (width,) or len(which) != len(start):
+        raise InternalError("refine_real: the points do not fit the kernels")
+    if len(which) and (int(which.min()) < 0 or int(which.max()) >= batch):
+        raise InternalError("refine_real: a point refers to no instance")
+    kern = np.ascontiguousarray(kernel, dtype=np.float64)
+    pts = np.ascontiguousarray(start, dtype=np.float64)
+    idx = _ints(which)
+    out = np.empty_like(pts)
+    size = p.n_polys * (width + k + 1) + (k + 2) * k + 2 * width + p.max_degree + 1
+    scratch = np.empty(size, dtype=np.float64)
+
+    def ptr(x: np.ndarray) -> int:
+        return x.ctypes.data
+
+    code = lib.refine_real(
+        len(pts), width, k, ptr(kern), ptr(idx), ptr(pts), steps, p.n_polys,
+        len(p.poly), ptr(p.poly), ptr(p.coef), ptr(p.start), ptr(p.vars),
+        ptr(scratch), ptr(out),
+    )  # fmt: skip
+    if code != 0:
+        raise InternalError(f"the refinement kernel returned {code}")
+    return out

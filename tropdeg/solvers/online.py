@@ -220,6 +220,25 @@ class Template:
         return PolyEval(self.problem.generators, len(self.problem.variables))
 
     @cached_property
+    def _refine_program(self) -> native.RefineProgram:
+        """The generators of I(X_[u]) compiled for the C refinement, its indices checked."""
+        return native.RefineProgram.compile(self.problem.generators, len(self.problem.variables))
+
+    def refine(
+        self, kernel: np.ndarray, which: np.ndarray, start: np.ndarray, steps: int
+    ) -> np.ndarray:
+        """:func:`refine` of points ``start`` (P, N+1) of the instances ``which`` (P,).
+
+        Real kernels and points are refined by the C kernel where it is built (the same
+        steps), complex ones in numpy.
+        """
+        if not np.iscomplexobj(kernel) and not np.iscomplexobj(start):
+            lib = native.library()
+            if lib is not None:
+                return native.refine_real(lib, self._refine_program, kernel, which, start, steps)
+        return refine(self.evaluator, kernel[which], start[:, None, :], steps)[:, 0, :]
+
+    @cached_property
     def residual_evaluator(self) -> PolyEval:
         """Values of all generators of I(X_[u]), for the residuals."""
         return residual_evaluator(self.problem)

@@ -14,7 +14,6 @@ import numpy as np
 
 from tropdeg.errors import SolverError
 from tropdeg.solvers import camera as cam
-from tropdeg.solvers import online
 from tropdeg.solvers.expand import Expander
 from tropdeg.solvers.online import Template, load_template, relative_residuals
 from tropdeg.solvers.problem import Problem, exact_camera_terms
@@ -145,11 +144,16 @@ class PolynomialSystem:
         ]
 
 
-def _largest_entry(m: np.ndarray) -> np.ndarray:
-    """The entry of largest modulus of each point m (..., N+1), as (..., 1); NaN rows: NaN."""
-    size = np.abs(m)
+def _unit_phase(m: np.ndarray) -> np.ndarray:
+    """Points m (..., N+1) divided by their entry of largest modulus (NaN rows stay NaN).
+
+    The result has max_j |m_j| = 1, and that entry is 1: phase and scale are fixed.
+    """
+    size = m.real**2 + m.imag**2 if np.iscomplexobj(m) else m**2
     size[np.isnan(size)] = -1.0
-    return np.take_along_axis(m, np.argmax(size, axis=-1)[..., None], axis=-1)
+    top = np.take_along_axis(m, np.argmax(size, axis=-1)[..., None], axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return m / top
 
 
 class Solver:
@@ -243,7 +247,6 @@ class Solver:
 
     def _solve(self, arr: np.ndarray, residuals: bool, refine: int) -> BatchSolutions:
         prob = self.problem
-        batch = arr.shape[0]
         sl, sr = cam.scales(prob, arr)
         scaled = arr.copy()
         scaled[:, :, 0, :] *= sl[:, None, None]
@@ -251,39 +254,37 @@ class Solver:
         c = cam.constraint_matrix(prob, scaled, self._spec)
         kernel, deficient = cam.null_space(c)
         m, failed = self.template.solve_kernels(kernel, method=self.method)
-        if refine:
-            m = self._refine_real(m, failed, kernel, refine)
         failed = failed | deficient
-        m[failed] = np.nan
-        out = self._finish(m, failed, sl, sr, residuals, batch)
+        mn = _unit_phase(m)
+        mn[failed] = np.nan
+        if refine:
+            mn = self._refine_real(mn, failed, kernel, refine)
+        out = self._finish(mn, failed, sl, sr, residuals)
         object.__setattr__(out, "deficient", deficient)
         return out
 
     def _refine_real(
-        self, m: np.ndarray, failed: np.ndarray, kernel: np.ndarray, steps: int
+        self, mn: np.ndarray, failed: np.ndarray, kernel: np.ndarray, steps: int
     ) -> np.ndarray:
         """Gauss–Newton on the solutions that are real up to 1e-4 (the ones RANSAC uses).
 
-        For real data they are refined in real arithmetic; complex solutions are left as the
-        eigenvectors gave them.
+        ``mn`` are the points with their largest entry 1 (:func:`_unit_phase`), and so are
+        the refined ones.  For real data they are refined in real arithmetic; complex
+        solutions are left as the eigenvectors gave them.
         """
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mn = m / _largest_entry(m)
-            near = np.abs(mn.imag).max(axis=-1) <= 1e-4 * np.abs(mn).max(axis=-1)
+        with np.errstate(invalid="ignore"):
+            near = np.abs(mn.imag).max(axis=-1) <= 1e-4
         near &= ~failed[:, None]
         b_idx, s_idx = np.nonzero(near)
         if b_idx.size == 0:
-            return m
+            return mn
         real_data = not np.iscomplexobj(kernel) or np.all(kernel.imag == 0)
-        start = mn[b_idx, s_idx][:, None, :]
-        kern = kernel[b_idx]
+        start = mn[b_idx, s_idx]
         if real_data:
-            start = start.real
-            kern = kern.real
-        out = online.refine(self.template.evaluator, kern, start, steps)[:, 0, :]
-        m = m.copy()
-        m[b_idx, s_idx] = out
-        return m
+            start, kernel = start.real, kernel.real
+        out = mn.copy()
+        out[b_idx, s_idx] = _unit_phase(self.template.refine(kernel, b_idx, start, steps))
+        return out
 
     def solve_kernels(self, kernel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points m (B, S, N+1) of X_[u] ∩ L for null-space bases K (B, N+1, k) (eq. (26))."""
@@ -291,36 +292,34 @@ class Solver:
 
     def _finish(
         self,
-        m: np.ndarray,
+        mn: np.ndarray,
         failed: np.ndarray,
         sl: np.ndarray,
         sr: np.ndarray,
         residuals: bool,
-        batch: int,
     ) -> BatchSolutions:
+        """X, E, f, λ from the points ``mn`` (largest entry 1; NaN where ``failed``)."""
         prob = self.problem
-        # fix the phase and scale: divide by the entry of largest modulus
         with np.errstate(invalid="ignore"):
-            mn = m / _largest_entry(m)
-            size = np.abs(mn).max(axis=-1)
-            real = (np.abs(mn.imag).max(axis=-1) <= REAL_TOL * size) & ~failed[:, None]
+            real = (np.abs(mn.imag).max(axis=-1) <= REAL_TOL) & ~failed[:, None]
         xs = mn[..., self._xi].reshape(*mn.shape[:-1], 3, 3)
         r = len(prob.parameters)
         lam = np.zeros((*mn.shape[:-1], r), dtype=mn.dtype)
         for k in range(r):
             j0, j1 = self._lam_pairs[k]
             num = np.sum(np.conj(mn[..., j0]) * mn[..., j1], axis=-1)
-            den = np.sum(np.abs(mn[..., j0]) ** 2, axis=-1)
+            den = np.sum(mn[..., j0].real ** 2 + mn[..., j0].imag ** 2, axis=-1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 lam[..., k] = num / den
         f2 = cam.focal_squared(prob, xs)
         f = None if f2 is None else np.sqrt(f2.astype(np.complex128))
-        # undo the normalisation: X = D_l^{-1} X' D_r^{-1}, λ = λ' s², f = f'/s
-        x = xs.copy()
+        # undo the normalisation: X = D_l^{-1} X' D_r^{-1}, λ = λ' s², f = f'/s (xs is a
+        # gathered copy of mn)
+        x = xs
         x[..., 2, :] /= sl[:, None, None]
         x[..., :, 2] /= sr[:, None, None]
         with np.errstate(invalid="ignore", divide="ignore"):
-            x = x / np.sqrt(np.sum(np.abs(x) ** 2, axis=(-1, -2)))[..., None, None]
+            x = x / np.sqrt(np.sum(x.real**2 + x.imag**2, axis=(-1, -2)))[..., None, None]
         cmr = prob.camera
         for k in range(r):
             if k in cmr.left_params:
