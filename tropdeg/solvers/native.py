@@ -318,7 +318,10 @@ class RefineProgram:
 
     @classmethod
     def compile(cls, polys: Sequence[SparsePoly], width: int) -> RefineProgram:
-        poly, coef, start, variables = [], [], [0], []
+        poly: list[int] = []
+        coef: list[float] = []
+        start: list[int] = [0]
+        variables: list[int] = []
         for i, g in enumerate(polys):
             for c, e in g:
                 poly.append(i)
