@@ -33,13 +33,13 @@ from __future__ import annotations
 
 import gzip
 import hashlib
+import importlib.util
 import json
 import math
 import os
 import tempfile
 import zlib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -295,8 +295,19 @@ def read_header(path: Path) -> dict[str, Any]:
 
 
 def builtin_fan_path(model_name: str) -> Path:
-    """Path of the shipped fan of a built-in model (``fans/<name>.json.gz``)."""
-    return Path(str(resources.files("tropdeg.fans").joinpath(f"{model_name}.json.gz")))
+    """Path of the shipped fan of a built-in model (``fans/<name>.json.gz``).
+
+    The folder of the package ``tropdeg.fans`` is found from its import spec, without
+    importing :mod:`importlib.resources`' readers (and zipfile): tropdeg, with its C kernels,
+    runs from a folder, never from a zip file.
+    """
+    spec = importlib.util.find_spec("tropdeg.fans")
+    folders = spec.submodule_search_locations if spec is not None else None
+    if not folders:
+        raise CacheError(
+            "the package tropdeg.fans of the shipped fans is missing; reinstall tropdeg"
+        )
+    return Path(folders[0]) / f"{model_name}.json.gz"
 
 
 def user_cache_dir() -> Path:
