@@ -95,8 +95,11 @@ def test_a_corrupted_program_is_refused_before_the_call() -> None:
     program = tpl._program
     width = len(tpl.problem.variables)
     bad_fill = dataclasses.replace(program, fill_pos=program.fill_pos + program.s * program.w)
-    bad_var = dataclasses.replace(program, node_var=program.node_var + width)
-    for bad in (bad_fill, bad_var):
+    bad_var = dataclasses.replace(program, edge_var=program.edge_var + width)
+    bad_order = dataclasses.replace(
+        program, edge_dst=program.edge_dst[::-1].copy(), edge_src=program.edge_src[::-1].copy()
+    )
+    for bad in (bad_fill, bad_var, bad_order):
         with pytest.raises(InternalError, match="outside"):
             bad.check(width)
     program.check(width)

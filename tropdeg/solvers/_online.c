@@ -2,12 +2,14 @@
  *
  * Plain C, loaded with ctypes (tropdeg/solvers/native.py): no Python or numpy headers.  For
  * each instance (a null-space basis K of shape width × k, eq. (26) of the paper) it
- *   1. multiplies linear forms along the tree of monomials of the generators (each monomial
- *      of degree d is its parent of degree d - 1 times one coordinate m_j = K_j · γ): the
- *      coefficients in γ of every monomial, in the homogeneous order of
- *      tropdeg.solvers.expand.homogeneous_monomials (up maps a coefficient α of the parent
- *      and a variable c to the coefficient α + e_c);
- *   2. sums them into the coefficients of the generators;
+ *   1. expands every generator g(K γ) by Horner's rule along the trie of its terms (their
+ *      variables, most frequent in the generator first): the polynomial of a node is the
+ *      sum over its children of the child's times the linear form m_v = K_v · γ of the edge,
+ *      in the homogeneous order of tropdeg.solvers.expand.homogeneous_monomials (up +
+ *      up_off[d] maps a coefficient α of degree d - 1 and a variable c to α + e_c among
+ *      degree d), so that the expensive products of high degree are taken only near the
+ *      roots;
+ *   2. (the roots, the first entries of buf, are the generators' coefficients);
  *   3. scatters those into the template [A_E A_R | A_B] (s × w, row-major);
  *   4. eliminates by LU with partial pivoting (the largest entry of the column, as LAPACK's
  *      getrf), skipping the exact zeros of the sparse template;
@@ -18,9 +20,9 @@
  * failed[b] = 1 where a pivot is exactly zero (a singular leading block), M_a^T or a point is
  * not finite, or LAPACK fails; the points of a failed instance are NaN.
  *
- * Node arrays: node q has degree node_deg[q], parent node node_parent[q] (degree d - 1),
- * variable node_var[q] and its msize[d] coefficients at buf + node_off[q]; nodes come in
- * increasing degree.  up + up_off[d] is the msize[d - 1] × k table of degree d.
+ * Trie arrays: node q has a polynomial of degree node_deg[q] (msize[d] coefficients) at
+ * buf + node_off[q]; leaf node leaf_node[t] is the constant leaf_coef[t]; edge e adds
+ * m_{edge_var[e]} times node edge_src[e] into node edge_dst[e], children before parents.
  */
 #include <complex.h>
 #include <math.h>
@@ -37,7 +39,7 @@
 #endif
 
 /* The version of the calling convention below; tropdeg/solvers/native.py refuses any other. */
-#define ABI 3
+#define ABI 4
 int tropdeg_online_abi(void) { return ABI; }
 
 /* LAPACK's dgeev and zgeev with the C signatures of scipy.linalg.cython_lapack (whose function

@@ -4,16 +4,16 @@
  * function). */
 
 CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
-         /* the monomials of the generators, level by level (see _online.c) */
-         int64_t n_nodes, const int64_t *node_deg, const int64_t *node_parent,
-         const int64_t *node_var, const int64_t *node_off, const int64_t *msize,
-         const int64_t *up, const int64_t *up_off,
-         /* the generators: coefficient c of node q added at offset out of the coefficients */
-         int64_t n_terms, const int64_t *term_out, const int64_t *term_node,
-         const SCALAR *term_coef, int64_t n_coef,
-         /* the template s × w (row-major): A[fill_pos[t]] = coefficient fill_src[t] */
+         /* the generators as tries (see _online.c): node q has a polynomial of degree
+          * node_deg[q] at buf + node_off[q]; msize[d] coefficients of degree d */
+         int64_t n_nodes, const int64_t *node_deg, const int64_t *node_off,
+         const int64_t *msize, const int64_t *up, const int64_t *up_off, int64_t n_buf,
+         int64_t n_leaves, const int64_t *leaf_node, const SCALAR *leaf_coef, int64_t n_edges,
+         const int64_t *edge_dst, const int64_t *edge_src, const int64_t *edge_var,
+         /* the template s × w (row-major): A[fill_pos[t]] = coefficient fill_src[t]; row i
+          * has its fill positions in columns row_lo[i] .. row_hi[i] */
          int64_t n_fill, const int64_t *fill_pos, const int64_t *fill_src, int64_t s, int64_t w,
-         int64_t nr,
+         int64_t nr, const int64_t *row_lo, const int64_t *row_hi,
          /* the transposed action matrix: rows act_row[t] = -(normal form of reducible
           * act_red[t]); entries act_one_row[t], act_one_col[t] = 1 */
          int64_t n_red, const int64_t *act_row, const int64_t *act_red, int64_t n_one,
@@ -22,54 +22,45 @@ CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
           * basis monomials for each γ_l (ex_src, ex_dst from ex_start[l] to ex_start[l + 1]) */
          const void *geev, int64_t n_gamma, const int64_t *ex_src, const int64_t *ex_dst,
          const int64_t *ex_start,
-         /* scratch: buf (node_off[n_nodes]), coef (n_coef), a (s*w), z (nr*(w-s)), mat
-          * (nb*nb), rows, lo and hi (s), eig (EIG_SCRATCH(nb) doubles) */
-         SCALAR *buf, SCALAR *coef, SCALAR *a, SCALAR *z, SCALAR *mat, SCALAR **rows,
+         /* scratch: buf (n_buf), a (s*w), z (nr*(w-s)), mat (nb*nb), rows, lo and hi (s),
+          * eig (online_eig_scratch(nb, k) doubles) */
+         SCALAR *buf, SCALAR *a, SCALAR *z, SCALAR *mat, SCALAR **rows,
          int64_t *lo, int64_t *hi, double *eig,
          /* out: act (batch × nb × nb, M_a^T row-major, or NULL), points (batch × nb × width,
           * or NULL), failed (batch) */
          SCALAR *act, double complex *points, uint8_t *failed) {
     const int64_t nb = w - s, first_r = s - nr;
+    for (int64_t i = 0; i < s * w; i++) a[i] = 0;
     for (int64_t b = 0; b < batch; b++) {
         const SCALAR *K = kernel + b * width * k;
         double complex *pts = points ? points + b * nb * width : NULL;
-        /* 1. the coefficients in γ of every monomial: its parent's times one linear form */
-        for (int64_t q = 0; q < n_nodes; q++) {
-            SCALAR *dst = buf + node_off[q];
-            const SCALAR *lin = K + node_var[q] * k;
-            int64_t d = node_deg[q];
-            if (d == 1) {
-                for (int64_t c = 0; c < k; c++) dst[c] = lin[c];
-                continue;
-            }
-            const SCALAR *par = buf + node_off[node_parent[q]];
-            const int64_t *table = up + up_off[d];
-            for (int64_t t = 0; t < msize[d]; t++) dst[t] = 0;
-            for (int64_t t = 0; t < msize[d - 1]; t++) {
-                SCALAR v = par[t];
+        /* 1-2. the coefficients in γ of the generators, by Horner's rule along each trie:
+         * a node's polynomial is the sum over its children of the child's times the linear
+         * form m_v = K_v · γ of the edge; the leaves are the terms' coefficients */
+        (void)n_nodes;
+        for (int64_t i = 0; i < n_buf; i++) buf[i] = 0;
+        for (int64_t t = 0; t < n_leaves; t++) buf[node_off[leaf_node[t]]] = leaf_coef[t];
+        for (int64_t e = 0; e < n_edges; e++) {
+            int64_t q = edge_src[e], d = node_deg[q];
+            const SCALAR *src = buf + node_off[q], *lin = K + edge_var[e] * k;
+            SCALAR *dst = buf + node_off[edge_dst[e]];
+            const int64_t *table = up + up_off[d + 1];
+            for (int64_t t = 0; t < msize[d]; t++) {
+                SCALAR v = src[t];
                 if (v == 0) continue;
                 const int64_t *u = table + t * k;
                 for (int64_t c = 0; c < k; c++) dst[u[c]] += v * lin[c];
             }
         }
-        /* 2. the coefficients of the generators */
-        for (int64_t i = 0; i < n_coef; i++) coef[i] = 0;
-        for (int64_t t = 0; t < n_terms; t++) {
-            int64_t q = term_node[t], m = msize[node_deg[q]];
-            const SCALAR *src = buf + node_off[q];
-            SCALAR *dst = coef + term_out[t], c = term_coef[t];
-            for (int64_t j = 0; j < m; j++) dst[j] += c * src[j];
-        }
-        /* 3. the template */
-        for (int64_t i = 0; i < s * w; i++) a[i] = 0;
-        for (int64_t t = 0; t < n_fill; t++) a[fill_pos[t]] = coef[fill_src[t]];
+        /* 3. the template: row i is non-zero only in [row_lo[i], row_hi[i]] (the structure
+         * of the fill), and the elimination writes only right of row_lo[i], so that is
+         * all there is to clear (the whole of a was cleared before the first instance) */
         for (int64_t i = 0; i < s; i++) {
             SCALAR *r = rows[i] = a + i * w;
-            int64_t h = w - 1, l = 0;
-            while (h >= 0 && r[h] == 0) h--;
-            while (l < h && r[l] == 0) l++;
-            lo[i] = l, hi[i] = h;
+            for (int64_t j = row_lo[i]; j < w; j++) r[j] = 0;
+            lo[i] = row_lo[i], hi[i] = row_hi[i];
         }
+        for (int64_t t = 0; t < n_fill; t++) a[fill_pos[t]] = buf[fill_src[t]];
         /* 4. LU with partial pivoting of [A_E A_R | A_B], skipping exact zeros.  The rows
          * below the pivot are zero left of column col, so those with a non-zero entry in it
          * are those whose first non-zero entry lo[i] is col; each is updated only over the

@@ -17,6 +17,7 @@ call (a broken template is an :class:`~tropdeg.errors.InternalError`, never a wi
 from __future__ import annotations
 
 import ctypes
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -32,18 +33,18 @@ if TYPE_CHECKING:
     from tropdeg.solvers.online import Template
     from tropdeg.solvers.problem import SparsePoly
 
-ABI = 3
+ABI = 4
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
 _ARGS = [
     *[_I64, _I64, _I64, _PTR],  # batch, width, k, kernel
-    *[_I64, *[_PTR] * 5, _PTR, _PTR],  # n_nodes, deg, parent, var, off, msize, up, up_off
-    *[_I64, _PTR, _PTR, _PTR, _I64],  # n_terms, out, node, coef, n_coef
-    *[_I64, _PTR, _PTR, _I64, _I64, _I64],  # n_fill, pos, src, s, w, nr
+    *[_I64, _PTR, _PTR, _PTR, _PTR, _PTR, _I64],  # n_nodes, deg, off, msize, up, up_off, n_buf
+    *[_I64, _PTR, _PTR, _I64, _PTR, _PTR, _PTR],  # leaves: n, node, coef; edges: n, dst, src, var
+    *[_I64, _PTR, _PTR, _I64, _I64, _I64, _PTR, _PTR],  # n_fill, pos, src, s, w, nr, lo, hi
     *[_I64, _PTR, _PTR, _I64, _PTR, _PTR],  # n_red, row, red, n_one, one_row, one_col
     *[_PTR, _I64, _PTR, _PTR, _PTR],  # geev, n_gamma, ex_src, ex_dst, ex_start
-    *[_PTR] * 9,  # buf, coef, a, z, mat, rows, lo, hi, eig
+    *[_PTR] * 8,  # buf, a, z, mat, rows, lo, hi, eig
     *[_PTR] * 3,  # act, points, failed
 ]
 _REFINE_ARGS = [
@@ -101,24 +102,68 @@ def _ints(values: object) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(values, dtype=np.int64).ravel())
 
 
+def _tries(
+    generators: Sequence[SparsePoly], degrees: Sequence[int], sizes: Sequence[int]
+) -> tuple[list[int], list[int], dict[int, float], list[tuple[int, int, int, int]]]:
+    """The generators as tries of their terms, for Horner's rule (see ``_online.c``).
+
+    Node i < len(generators) is the root of generator i (degree D_i); the other nodes are
+    the prefixes of the terms' variable tuples (each term's variables in the order of their
+    frequency in the generator, most frequent first), a prefix of length t having degree
+    D_i − t.  Returns the nodes' degrees and offsets (roots first, one after another),
+    the leaves' coefficients, and the edges (depth, parent, child, variable).
+    """
+    deg, off = list(degrees), []
+    top = 0
+    for d in degrees:
+        off.append(top)
+        top += sizes[d]
+    leaves: dict[int, float] = {}
+    edges = []
+    for i, g in enumerate(generators):
+        trie: dict[tuple[int, ...], int] = {(): i}
+        # the generator's most frequent variables first: the terms share the top of the trie
+        freq = Counter(j for _, e in g for j, a in enumerate(e) for _ in range(a))
+        for c, e in g:
+            mono = tuple(
+                sorted((j for j, a in enumerate(e) for _ in range(a)), key=lambda j: (-freq[j], j))
+            )
+            node = i
+            for t in range(len(mono)):
+                prefix = mono[: t + 1]
+                child = trie.get(prefix)
+                if child is None:
+                    child = trie[prefix] = len(deg)
+                    deg.append(degrees[i] - t - 1)
+                    off.append(top)
+                    top += sizes[deg[-1]]
+                    edges.append((t + 1, node, child, mono[t]))
+                node = child
+            leaves[node] = leaves.get(node, 0.0) + float(c)
+    off.append(top)
+    return deg, off, leaves, edges
+
+
 @dataclass(frozen=True)
 class Program:
     """A template compiled for the kernel (see the comment at the top of ``_online.c``)."""
 
     k: int
     node_deg: np.ndarray
-    node_parent: np.ndarray
-    node_var: np.ndarray
     node_off: np.ndarray
     msize: np.ndarray
     up: np.ndarray
     up_off: np.ndarray
-    term_out: np.ndarray
-    term_node: np.ndarray
-    term_coef: np.ndarray
+    leaf_node: np.ndarray
+    leaf_coef: np.ndarray
+    edge_dst: np.ndarray
+    edge_src: np.ndarray
+    edge_var: np.ndarray
     n_coef: int
     fill_pos: np.ndarray
     fill_src: np.ndarray
+    row_lo: np.ndarray
+    row_hi: np.ndarray
     s: int
     w: int
     nr: int
@@ -134,57 +179,49 @@ class Program:
     def compile(cls, tpl: Template) -> Program:
         ex = tpl.expander
         k = ex.k
-        dmax = len(ex.level_monos) - 1
+        dmax = max(ex.degrees)
         msize = [len(h) for h in ex.hom]
-        # nodes: the monomials of degree 1..dmax, numbered level by level
-        first = np.cumsum([0, 0, *[len(ex.level_monos[d]) for d in range(1, dmax + 1)]])
-        deg, parent, var = [], [], []
-        for d in range(1, dmax + 1):
-            for a in range(len(ex.level_monos[d])):
-                deg.append(d)
-                parent.append(-1 if d == 1 else int(first[d - 1] + ex.parent[d - 1][a]))
-                var.append(int(ex.var[d - 1][a]))
-        sizes = [msize[d] for d in deg]
-        node_off = np.cumsum([0, *sizes])
         # up[d][t, c]: the index among degree d of α_t + e_c, α_t of degree d − 1
         index = [{m: i for i, m in enumerate(h)} for h in ex.hom]
-        tables = [np.zeros((0, k), dtype=np.int64)] * 2
-        for d in range(2, dmax + 1):
+        tables = [np.zeros((0, k), dtype=np.int64)]
+        for d in range(1, dmax + 1):
             up = [
                 [index[d][tuple(a + (b == c) for b, a in enumerate(alpha))] for c in range(k)]
                 for alpha in ex.hom[d - 1]
             ]
             tables.append(np.array(up, dtype=np.int64).reshape(-1, k))
         up_off = np.cumsum([0, *[t.size for t in tables[:-1]]])
-        # the generators' coefficients, concatenated in the order of Template.used
-        gen_off = np.cumsum([0, *[len(sl) for sl in ex.slots]])
-        term_out, term_node, term_coef = [], [], []
-        for d, members in ex.by_degree.items():
-            for i, row in zip(members, ex.gen_matrix[d], strict=True):
-                for a, c in row:
-                    term_out.append(int(gen_off[i]))
-                    term_node.append(int(first[d] + a))
-                    term_coef.append(float(c))
+        # the roots' coefficients are those of the generators (in the order of
+        # Template.used), the first entries of the buffer; deepest edges first
+        deg, off, leaves, edges = _tries(ex.generators, ex.degrees, msize)
+        edges.sort(key=lambda edge: -edge[0])
         s, w = tpl.shape
         pos, src = tpl._fill  # column-major positions j·s + r
+        row, col = pos % s, pos // s
+        row_lo = np.full(s, w - 1, dtype=np.int64)
+        row_hi = np.zeros(s, dtype=np.int64)
+        np.minimum.at(row_lo, row, col)
+        np.maximum.at(row_hi, row, col)
         bj, bi, rj, rq = tpl._action
         pairs = tpl._extract
         ex_start = np.cumsum([0, *[len(src) for src, _ in pairs]])
         return cls(
             k=k,
             node_deg=_ints(deg),
-            node_parent=_ints(parent),
-            node_var=_ints(var),
-            node_off=_ints(node_off),
+            node_off=_ints(off),
             msize=_ints(msize),
             up=_ints(np.concatenate([t.ravel() for t in tables])),
             up_off=_ints(up_off),
-            term_out=_ints(term_out),
-            term_node=_ints(term_node),
-            term_coef=np.array(term_coef, dtype=np.float64),
-            n_coef=int(gen_off[-1]),
-            fill_pos=_ints((pos % s) * w + pos // s),
+            leaf_node=_ints(list(leaves)),
+            leaf_coef=np.array(list(leaves.values()), dtype=np.float64),
+            edge_dst=_ints([e[1] for e in edges]),
+            edge_src=_ints([e[2] for e in edges]),
+            edge_var=_ints([e[3] for e in edges]),
+            n_coef=int(sum(msize[d] for d in ex.degrees)),
+            fill_pos=_ints(row * w + col),
             fill_src=_ints(src),
+            row_lo=_ints(row_lo),
+            row_hi=_ints(row_hi),
             s=s,
             w=w,
             nr=len(tpl.reducible),
@@ -198,18 +235,31 @@ class Program:
         )
 
     def check(self, width: int) -> None:
-        """Every index the C code follows lies inside its array (else an internal error)."""
+        """Every index the C code follows lies inside its array (else an internal error).
+
+        Also that each edge raises the degree by one and comes after every edge into its
+        child (children are complete before they are used).
+        """
         n = len(self.node_deg)
         nb, dmax = self.w - self.s, len(self.msize) - 1
+        done = np.zeros(n, dtype=bool)
+        order_ok = True
+        for dst, src in zip(self.edge_dst.tolist(), self.edge_src.tolist(), strict=True):
+            order_ok &= 0 <= dst < n and 0 <= src < n and not done[dst]
+            if not order_ok:
+                break
+            done[src] = True
         ok = (
-            _within(self.node_deg, 1, dmax + 1)
-            and _within(self.node_var, 0, width)
-            and all(
-                (d == 1 and p == -1) or (0 <= p < n and self.node_deg[p] == d - 1)
-                for p, d in zip(self.node_parent.tolist(), self.node_deg.tolist(), strict=True)
-            )
+            order_ok
+            and len(self.node_off) == n + 1
+            and _within(self.node_deg, 0, dmax + 1)
             and np.array_equal(np.diff(self.node_off), self.msize[self.node_deg])
-            and bool(self.msize[1] == self.k)
+            and bool(self.msize[0] == 1 and self.msize[1] == self.k)
+            and bool(np.all(self.node_deg[self.edge_dst] == self.node_deg[self.edge_src] + 1))
+            and _within(self.edge_var, 0, width)
+            and _within(self.leaf_node, 0, n)
+            and bool(np.all(self.node_deg[self.leaf_node] == 0))
+            and len(self.leaf_coef) == len(self.leaf_node)
             and all(
                 self.up_off[d] + self.msize[d - 1] * self.k <= len(self.up)
                 and _within(
@@ -217,15 +267,16 @@ class Program:
                     0,
                     int(self.msize[d]),
                 )
-                for d in range(2, dmax + 1)
+                for d in range(1, dmax + 1)
             )
-            and _within(self.term_node, 0, n)
-            and bool(
-                np.all(self.term_out + self.msize[self.node_deg[self.term_node]] <= self.n_coef)
-            )
-            and _within(self.term_out, 0, self.n_coef)
             and _within(self.fill_pos, 0, self.s * self.w)
+            and len(self.row_lo) == len(self.row_hi) == self.s
+            and bool(np.all(self.row_lo[self.fill_pos // self.w] <= self.fill_pos % self.w))
+            and bool(np.all(self.row_hi[self.fill_pos // self.w] >= self.fill_pos % self.w))
+            and _within(self.row_lo, 0, self.w)
+            and _within(self.row_hi, 0, self.w)
             and _within(self.fill_src, 0, self.n_coef)
+            and self.n_coef <= self.node_off[-1]
             and 0 < self.nr <= self.s < self.w
             and _within(self.act_row, 0, nb)
             and _within(self.act_red, 0, self.nr)
@@ -263,7 +314,7 @@ def run(
     complex_ = np.iscomplexobj(kernel)
     dtype = np.complex128 if complex_ else np.float64
     kern = np.ascontiguousarray(kernel, dtype=dtype)
-    coef = p.term_coef.astype(dtype)
+    leaf_coef = p.leaf_coef.astype(dtype)
     nb = p.w - p.s
     if points:
         act, pts = None, np.empty((batch, nb, width), dtype=np.complex128)
@@ -272,7 +323,6 @@ def run(
         act, pts, geev = np.empty((batch, nb, nb), dtype=dtype), None, 0
     failed = np.zeros(batch, dtype=np.uint8)
     buf = np.empty(int(p.node_off[-1]), dtype=dtype)
-    gen = np.empty(p.n_coef, dtype=dtype)
     a = np.empty(p.s * p.w, dtype=dtype)
     z = np.empty(p.nr * nb, dtype=dtype)
     mat = np.empty(nb * nb, dtype=dtype)
@@ -287,14 +337,15 @@ def run(
 
     code = fn(
         batch, width, k, ptr(kern),
-        len(p.node_deg), ptr(p.node_deg), ptr(p.node_parent), ptr(p.node_var),
-        ptr(p.node_off), ptr(p.msize), ptr(p.up), ptr(p.up_off),
-        len(p.term_out), ptr(p.term_out), ptr(p.term_node), ptr(coef), p.n_coef,
+        len(p.node_deg), ptr(p.node_deg), ptr(p.node_off), ptr(p.msize), ptr(p.up),
+        ptr(p.up_off), len(buf), len(p.leaf_node), ptr(p.leaf_node), ptr(leaf_coef),
+        len(p.edge_dst), ptr(p.edge_dst), ptr(p.edge_src), ptr(p.edge_var),
         len(p.fill_pos), ptr(p.fill_pos), ptr(p.fill_src), p.s, p.w, p.nr,
+        ptr(p.row_lo), ptr(p.row_hi),
         len(p.act_row), ptr(p.act_row), ptr(p.act_red),
         len(p.act_one_row), ptr(p.act_one_row), ptr(p.act_one_col),
         geev or None, k - 1, ptr(p.ex_src), ptr(p.ex_dst), ptr(p.ex_start),
-        ptr(buf), ptr(gen), ptr(a), ptr(z), ptr(mat), ptr(rows), ptr(lo), ptr(hi), ptr(eig),
+        ptr(buf), ptr(a), ptr(z), ptr(mat), ptr(rows), ptr(lo), ptr(hi), ptr(eig),
         ptr(act), ptr(pts), ptr(failed),
     )  # fmt: skip
     if code != 0:
