@@ -218,6 +218,9 @@ static int small_solve(int64_t n, double *a, double *rhs) {
     return 0;
 }
 
+/* Gauss-Newton stops after a step δ with |δ| <= CONVERGED max(1, |γ|) (max norms). */
+#define CONVERGED 1e-10
+
 /* m = K (γ, 1): K is width × k, γ has k - 1 entries. */
 static void point_of(int64_t width, int64_t k, const double *K, const double *gam, double *m) {
     for (int64_t j = 0; j < width; j++) {
@@ -232,7 +235,8 @@ static void point_of(int64_t width, int64_t k, const double *K, const double *ga
  * polynomials, as online.refine: the normal equations (J^T J + 1e-14 |tr| I) δ = -J^T g with
  * J = ∇g(m) K[:, :k-1], a non-finite entry of δ not applied; out[p] is the new point if its
  * largest |g_i| is smaller than at the start (the projection of start[p] onto K), else
- * start[p].  The polynomials are as in evaluate (max_deg: the largest term degree).
+ * start[p].  It stops early once a step is below CONVERGED (relative to max(1, |γ|)).
+ * The polynomials are as in evaluate (max_deg: the largest term degree).
  * Scratch: n_polys * (width + k + 1) + (k + 2) * k + 2 * width + max_deg + 1 doubles. */
 CLONES int refine_real(int64_t n_points, int64_t width, int64_t k, const double *kernel,
                 const int64_t *which, const double *start, int64_t steps, int64_t n_polys,
@@ -279,9 +283,17 @@ CLONES int refine_real(int64_t n_points, int64_t width, int64_t k, const double 
             }
             for (int64_t l = 0; l < n; l++) a[l * n + l] += 1e-14 * fabs(trace);
             if (small_solve(n, a, rhs)) break;
+            double step_size = 0, size = 1;
             for (int64_t l = 0; l < n; l++)
-                if (isfinite(rhs[l])) gam[l] += rhs[l];
+                if (isfinite(rhs[l])) {
+                    gam[l] += rhs[l];
+                    step_size = fmax(step_size, fabs(rhs[l]));
+                    size = fmax(size, fabs(gam[l]));
+                }
             point_of(width, k, K, gam, m);
+            /* converged: near a regular solution the next step is of the order of this one
+             * squared, below rounding */
+            if (step_size <= CONVERGED * size) break;
         }
         evaluate(n_polys, width, n_terms, poly, coef, term_start, vars, m, val, NULL, pre);
         double val1 = max_abs(n_polys, val);

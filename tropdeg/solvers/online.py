@@ -230,7 +230,9 @@ class Template:
         """:func:`refine` of points ``start`` (P, N+1) of the instances ``which`` (P,).
 
         Real kernels and points are refined by the C kernel where it is built (the same
-        steps), complex ones in numpy.
+        steps, but a point stops after a step below 1e-10 relative to max(1, |γ|): near a
+        regular solution the next one would be of the order of its square, below rounding),
+        complex ones in numpy.
         """
         if not np.iscomplexobj(kernel) and not np.iscomplexobj(start):
             lib = native.library()
