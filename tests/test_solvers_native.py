@@ -116,3 +116,29 @@ def test_numpy_can_be_chosen(monkeypatch) -> None:
         monkeypatch.delenv("TROPDEG_KERNELS")
         native.reload()
     assert native.status() == "C kernels"
+
+
+def test_shared_focal_equals_the_numpy_path(monkeypatch) -> None:
+    """f² of the shared-focal model from the C kernel and from numpy, on solutions of fEf,
+    on the same with x33 = 0 (the optical axes meet: t = 0 is a spurious common root) and on
+    random complex matrices."""
+    from tropdeg.solvers import camera
+
+    solver = builtin_solver("fEf")
+    rng = np.random.default_rng(4)
+    pairs = rng.uniform(-1, 1, size=(40, 6, 2, 2))
+    m = solver.solve_batch(pairs, refine=0, residuals=False).m
+    xs = m[..., solver._xi].reshape(*m.shape[:-1], 3, 3)
+    meet = xs.copy()
+    meet[..., 2, 2] = 0
+    noise = rng.standard_normal((200, 3, 3)) + 1j * rng.standard_normal((200, 3, 3))
+    for x in (xs, meet, noise):
+        got = camera._shared_focal(x)
+        monkeypatch.setenv("TROPDEG_KERNELS", "numpy")
+        native.reload()
+        want = camera._shared_focal(x)
+        monkeypatch.delenv("TROPDEG_KERNELS")
+        native.reload()
+        assert np.array_equal(np.isnan(got), np.isnan(want))
+        scale = np.maximum(np.abs(want), 1.0)
+        assert np.nanmax(np.abs(got - want) / scale) < 1e-12

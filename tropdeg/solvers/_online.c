@@ -16,7 +16,8 @@
  *   5. back-substitutes the last |R| rows of Z = [A_E A_R]^-1 A_B only;
  *   6. writes the transposed action matrix M_a^T (|B| × |B|);
  *   7. takes its eigenvectors (LAPACK's dgeev or zgeev, from scipy) and the points m.
- * refine_real (at the end) takes Gauss-Newton steps from real points.
+ * refine_real (below) takes Gauss-Newton steps from real points, and shared_focal reads
+ * f² off the solutions of the shared-focal model G.
  * failed[b] = 1 where a pivot is exactly zero (a singular leading block), M_a^T or a point is
  * not finite, or LAPACK fails; the points of a failed instance are NaN.
  *
@@ -39,7 +40,7 @@
 #endif
 
 /* The version of the calling convention below; tropdeg/solvers/native.py refuses any other. */
-#define ABI 4
+#define ABI 5
 int tropdeg_online_abi(void) { return ABI; }
 
 /* LAPACK's dgeev and zgeev with the C signatures of scipy.linalg.cython_lapack (whose function
@@ -299,6 +300,119 @@ CLONES int refine_real(int64_t n_points, int64_t width, int64_t k, const double 
         double val1 = max_abs(n_polys, val);
         int better = isfinite(val1) && val1 < val0;
         for (int64_t j = 0; j < width; j++) res[j] = better ? m[j] : m0[j];
+    }
+    return 0;
+}
+
+/* ---- the focal length of the shared-focal model G (tropdeg/solvers/camera.py) ----------- */
+
+/* The root of largest modulus of m^3 + b m^2 + c m + d (Cardano). */
+static double complex cubic_root(double complex b, double complex c, double complex d) {
+    double complex p = c - b * b / 3, q = 2 * b * b * b / 27 - b * c / 3 + d;
+    double complex disc = csqrt(q * q / 4 + p * p * p / 27);
+    double complex u1 = -q / 2 + disc, u2 = -q / 2 - disc;
+    double complex u = cabs(u1) >= cabs(u2) ? u1 : u2;
+    u = u == 0 ? 0 : cpow(u, 1.0 / 3.0);
+    const double complex w = -0.5 + 0.86602540378443864676 * I; /* exp(2πi/3) */
+    double complex best = 0, uk = u;
+    for (int k = 0; k < 3; k++, uk *= w) {
+        double complex m = (uk != 0 ? uk - p / (3 * uk) : 0) - b / 3;
+        if (k == 0 || cabs(m) > cabs(best)) best = m;
+    }
+    return best;
+}
+
+/* The four roots of a t^4 + b t^3 + c t^2 + d t + e (coef, a != 0): Ferrari's resolvent, then
+ * three Newton steps on the quartic (camera.quartic_roots). */
+static void quartic_roots(const double complex *coef, double complex *t) {
+    double complex a = coef[0], B = coef[1] / a, C = coef[2] / a, D = coef[3] / a,
+                   E = coef[4] / a;
+    double complex s = B / 4, p = C - 6 * s * s, q = D - 2 * C * s + 8 * s * s * s;
+    double complex r = E - D * s + C * s * s - 3 * s * s * s * s;
+    double complex m = cubic_root(p, p * p / 4 - r, -q * q / 8), sq = csqrt(2 * m);
+    double complex ratio = sq != 0 ? q / sq : 0, biq = csqrt(p * p / 4 - r);
+    double complex c1 = sq != 0 ? m + p / 2 + ratio / 2 : p / 2 + biq;
+    double complex c2 = sq != 0 ? m + p / 2 - ratio / 2 : p / 2 - biq;
+    double complex d1 = csqrt(sq * sq / 4 - c1), d2 = csqrt(sq * sq / 4 - c2);
+    t[0] = sq / 2 + d1 - s, t[1] = sq / 2 - d1 - s, t[2] = -sq / 2 + d2 - s;
+    t[3] = -sq / 2 - d2 - s;
+    for (int i = 0; i < 4; i++)
+        for (int it = 0; it < 3; it++) {
+            double complex x = t[i];
+            double complex f = (((coef[0] * x + coef[1]) * x + coef[2]) * x + coef[3]) * x + coef[4];
+            double complex df = ((4 * coef[0] * x + 3 * coef[1]) * x + 2 * coef[2]) * x + coef[3];
+            double complex step = f / df;
+            if (isfinite(creal(step)) && isfinite(cimag(step))) t[i] = x - step;
+        }
+}
+
+static int cfinite(double complex z) { return isfinite(creal(z)) && isfinite(cimag(z)); }
+
+/* f^2 for each of n matrices X (3 × 3, row-major) of the shared-focal model, as
+ * camera._shared_focal: the t = f^2 minimising ‖q(t)‖² / t² over the nine Démazure
+ * quadratics q_il(t) of E = K X K, K = diag(f, f, 1) (a root of a quartic), then two
+ * Gauss-Newton steps on q(t); NaN where the quartic degenerates. */
+int shared_focal(int64_t n, const double complex *x, double complex *out) {
+    for (int64_t s = 0; s < n; s++) {
+        const double complex *X = x + 9 * s;
+#define XX(i, j) X[3 * (i) + (j)]
+        double complex s01[3][3], s2[3][3], coef[9][3], g[3][3];
+        for (int j = 0; j < 3; j++)
+            for (int l = 0; l < 3; l++) {
+                s01[j][l] = XX(0, j) * XX(0, l) + XX(1, j) * XX(1, l);
+                s2[j][l] = XX(2, j) * XX(2, l);
+            }
+        double complex tr2 = 0, tr1 = 0, tr0 = XX(2, 2) * XX(2, 2);
+        for (int i = 0; i < 2; i++) {
+            for (int j = 0; j < 2; j++) tr2 += XX(i, j) * XX(i, j);
+            tr1 += XX(i, 2) * XX(i, 2) + XX(2, i) * XX(2, i);
+        }
+        for (int i = 0; i < 3; i++)
+            for (int l = 0; l < 3; l++) {
+                double complex f2 = XX(i, 0) * s01[0][l] + XX(i, 1) * s01[1][l];
+                double complex f1 = XX(i, 0) * s2[0][l] + XX(i, 1) * s2[1][l] + XX(i, 2) * s01[2][l];
+                double complex f0 = XX(i, 2) * s2[2][l];
+                coef[3 * i + l][0] = 2 * f0 - tr0 * XX(i, l);
+                coef[3 * i + l][1] = 2 * f1 - tr1 * XX(i, l);
+                coef[3 * i + l][2] = 2 * f2 - tr2 * XX(i, l);
+            }
+#undef XX
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                double complex acc = 0;
+                for (int r = 0; r < 9; r++) acc += conj(coef[r][a]) * coef[r][b];
+                g[a][b] = acc;
+            }
+        double complex c[5] = {g[0][0], 2 * g[0][1], 2 * g[0][2] + g[1][1], 2 * g[1][2], g[2][2]};
+        double complex quartic[5] = {2 * c[4], c[3], 0, -c[1], -2 * c[0]};
+        int ok = 1;
+        for (int i = 1; i < 5; i++) ok &= cfinite(quartic[i] / quartic[0]);
+        if (!ok) {
+            quartic[0] = 1, quartic[1] = quartic[2] = quartic[3] = 0, quartic[4] = -1;
+        }
+        double complex roots[4], best = 0;
+        quartic_roots(quartic, roots);
+        double least = INFINITY;
+        for (int i = 0; i < 4; i++) {
+            double complex t = roots[i], v = 0, pw = 1 / (t * t);
+            for (int k = 0; k < 5; k++, pw *= t) v += c[k] * pw;
+            double size = cabs(v);
+            if (!isfinite(size)) size = INFINITY;
+            if (i == 0 || size < least) least = size, best = t;
+        }
+        for (int it = 0; it < 2; it++) {
+            double complex num = 0;
+            double den = 0;
+            for (int r = 0; r < 9; r++) {
+                double complex q = coef[r][0] + coef[r][1] * best + coef[r][2] * best * best;
+                double complex j = coef[r][1] + 2 * coef[r][2] * best;
+                num += conj(j) * q;
+                den += creal(j) * creal(j) + cimag(j) * cimag(j);
+            }
+            double complex step = num / den;
+            if (cfinite(step)) best -= step;
+        }
+        out[s] = ok ? best : NAN;
     }
     return 0;
 }

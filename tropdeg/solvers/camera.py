@@ -203,7 +203,15 @@ def _shared_focal(x: np.ndarray) -> np.ndarray:
     entry is f^{a_i + a_l} q_il(t) with q_il quadratic; the nine q_il share the root t = f²,
     read off the null vector (1, t, t²) of their 9 × 3 coefficient matrix (SVD).  Unlike
     Bougnoux's formula this does not degenerate when the optical axes meet (x33 = 0).
+    For complex X the C kernel (:func:`tropdeg.solvers.native.shared_focal`) does the same
+    steps where it is built.
     """
+    if np.iscomplexobj(x) and x.dtype == np.complex128:
+        from tropdeg.solvers import native
+
+        lib = native.library()
+        if lib is not None:
+            return native.shared_focal(lib, x)
     coef = _demazure_coefficients(x)  # (..., 9, 3): coefficients of 1, t, t²
     # the t minimising R(t) = ‖coef · (1, t, t²)‖² / t²: zero exactly at common roots t ≠ 0
     # (t = 0 is a spurious common root when x33 = 0, i.e. when the optical axes meet);

@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from tropdeg.solvers.online import Template
     from tropdeg.solvers.problem import SparsePoly
 
-ABI = 4
+ABI = 5
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -53,7 +53,12 @@ _REFINE_ARGS = [
     _PTR,  # scratch
     _PTR,  # out
 ]
-_SIGNATURES = {"online_real": _ARGS, "online_complex": _ARGS, "refine_real": _REFINE_ARGS}
+_SIGNATURES = {
+    "online_real": _ARGS,
+    "online_complex": _ARGS,
+    "refine_real": _REFINE_ARGS,
+    "shared_focal": [_I64, _PTR, _PTR],
+}
 
 
 @cache
@@ -446,3 +451,14 @@ def refine_real(
     if code != 0:
         raise InternalError(f"the refinement kernel returned {code}")
     return out
+
+
+def shared_focal(lib: ctypes.CDLL, x: np.ndarray) -> np.ndarray:
+    """f² (...) for complex matrices X (..., 3, 3) of the shared-focal model, as
+    :func:`tropdeg.solvers.camera._shared_focal` computes it for complex X."""
+    flat = np.ascontiguousarray(x, dtype=np.complex128).reshape(-1, 3, 3)
+    out = np.empty(len(flat), dtype=np.complex128)
+    code = lib.shared_focal(len(flat), flat.ctypes.data, out.ctypes.data)
+    if code != 0:
+        raise InternalError(f"the shared-focal kernel returned {code}")
+    return out.reshape(x.shape[:-2])
