@@ -282,3 +282,36 @@ def test_level_cofaces_match_numpy(name):
     with pytest.raises(native.KernelError) as refused:
         native.level_cofaces(native.library(), *args, len(arrays[1]))
     assert refused.value.code == native.INVALID
+
+
+def test_tie_keys_match_numpy(monkeypatch):
+    """The one-word (face, T) keys in C and in numpy, with and without ``which``."""
+    rng = np.random.default_rng(3)
+    faces = rng.integers(0, 2**20, size=50)
+    ties = np.stack([rng.permutation(30)[:7] for _ in range(50)])
+    which = rng.integers(0, 50, size=50)
+    engine = batched.Engine.__new__(batched.Engine)
+    engine.rows, engine.key_words = 30, 1
+    found = [engine._keys(faces, ties), engine._keys(faces, ties, which)]
+    _numpy_kernels(monkeypatch)
+    assert native.library() is None
+    expected = [engine._keys(faces, ties), engine._keys(faces, ties, which)]
+    for got, want in zip(found, expected, strict=True):
+        assert np.array_equal(got, want)
+    monkeypatch.delenv("TROPDEG_KERNELS")
+    native.reload()
+    with pytest.raises(native.KernelError):
+        native.tie_keys(native.library(), faces, ties, 5)  # a tie beyond the shift
+
+
+def test_check_slacks_refuses_what_the_engine_excludes():
+    lib = native.library()
+    state = np.ones((3, 2, 6), dtype=np.int64)
+    state[:, 0, :2] = 0  # two tie rows each
+    native.check_slacks(lib, state, 5, 2)  # entries beyond the rows are not slacks
+    for value, code in ((-1, native.INVALID), (0, native.REMAINDER)):
+        bad = state.copy()
+        bad[1, 0, 3] = value
+        with pytest.raises(native.KernelError) as refused:
+            native.check_slacks(lib, bad, 5, 2)
+        assert refused.value.code == code

@@ -26,7 +26,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 8
+#define ABI 9
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -239,6 +239,44 @@ int relint(int64_t k, int64_t n, int64_t f, const int64_t *faces, const int64_t 
             if (hw < 0) inside = 0;
         }
         out[i] = inside;
+    }
+    return OK;
+}
+
+/* The slacks of new vertices: for items i < k, column 0 of the state (row i at state +
+ * i*s_item) has exactly `ties` zeros and no negative entry among its first `rows` entries
+ * (the tie rows are tight, the others positive).  A negative slack is INVALID (an infeasible
+ * vertex), another number of zeros REMAINDER (a second new tight row); both are internal
+ * errors of the engine. */
+int check_slacks(int64_t k, int64_t rows, int64_t ties, const int64_t *state, int64_t s_item) {
+    for (int64_t i = 0; i < k; i++) {
+        const int64_t *slack = state + i * s_item;
+        int64_t zeros = 0;
+        for (int64_t j = 0; j < rows; j++) {
+            if (slack[j] < 0) return INVALID;
+            zeros += slack[j] == 0;
+        }
+        if (zeros != ties) return REMAINDER;
+    }
+    return OK;
+}
+
+/* The keys of (face, tie set) pairs in one word: for items i < k with t = which[i] (or t = i
+ * when which is null), keys[i] = faces[i] * 2^shift + the sum of 2^ties[t, q] over q < m.
+ * The caller guarantees faces[i] < 2^(62 - shift) and distinct ties below shift (<= 62); a
+ * tie outside 0 .. shift - 1, or a face outside that range, is OVERFLOW. */
+int tie_keys(int64_t k, int64_t m, int64_t shift, const int64_t *faces, const int64_t *ties,
+             const int64_t *which, int64_t *keys) {
+    int64_t top = (int64_t)1 << (62 - shift);
+    for (int64_t i = 0; i < k; i++) {
+        const int64_t *t = ties + (which ? which[i] : i) * m;
+        int64_t mask = 0;
+        for (int64_t q = 0; q < m; q++) {
+            if (t[q] < 0 || t[q] >= shift) return OVERFLOW;
+            mask |= (int64_t)1 << t[q];
+        }
+        if (faces[i] < 0 || faces[i] >= top) return OVERFLOW;
+        keys[i] = (faces[i] << shift) | mask;
     }
     return OK;
 }

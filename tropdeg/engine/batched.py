@@ -487,6 +487,9 @@ class Engine:
         words = self.key_words
         if not len(faces):
             return np.zeros((0,) if words == 1 else (0, words), dtype=Int)
+        lib = native.library()
+        if words == 1 and lib is not None:
+            return _kernel(native.tie_keys, faces, ties, self.rows, which)
         if words == 1:  # every tie t < R ≤ 62
             one = np.int64(1)
             mask = np.left_shift(one, ties[:, 0]) if ties.shape[1] else np.zeros(len(ties), Int)
@@ -653,11 +656,22 @@ class Engine:
         return a, (_bound(out[:, 0]), _bound(out[:, 1:]))
 
     def _check_slacks(self, state: np.ndarray, m: int) -> None:
-        """The m tie rows have slack 0 and the others positive.
+        """The m tie rows have slack 0 and the others positive (in C, or numpy).
 
         A strict ratio test makes exactly one new row tight, so anything else is an error of
-        the engine, not of ξ (the exact engine then takes over).
+        the engine, not of ξ: InternalError.
         """
+        lib = native.library()
+        if lib is not None:
+            try:
+                native.check_slacks(lib, state, self.rows, m)
+            except native.KernelError as exc:
+                if exc.code == native.INVALID:
+                    raise InternalError("batched engine: an infeasible vertex") from None
+                raise InternalError(
+                    "batched engine: a vertex with a second new tight row"
+                ) from None
+            return
         slack = state[:, 0, : self.rows]
         if np.any(slack < 0):
             raise InternalError("batched engine: an infeasible vertex")

@@ -4,8 +4,9 @@ They are built when tropdeg is installed with a C compiler (``setup.py``; option
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact
 steps in numpy.  :func:`library` returns None then; :func:`status` says which is in use.
 
-:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`relint`, :func:`key_counts`,
-:func:`level_cofaces` and :class:`KeySet` marshal numpy arrays (int64, last axis contiguous;
+:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`check_slacks`,
+:func:`relint`, :func:`tie_keys`, :func:`key_counts`, :func:`level_cofaces` and
+:class:`KeySet` marshal numpy arrays (int64, last axis contiguous;
 strides are passed in elements), check the shapes and indices the C code relies on, and raise
 :class:`KernelError` with the kernel's return code when it refuses; arguments that break what
 the C code relies on (a bug of the caller) raise :class:`~tropdeg.errors.InternalError` before
@@ -27,7 +28,7 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
-ABI = 8
+ABI = 9
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -43,6 +44,10 @@ _SIGNATURES = {
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, _I64, _I64, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
     # k, n, f; faces, table, k_table, index, facets, a; zs, z_item; zc, xi, s; wp, w_item; out
     "relint": [*[_I64] * 3, _PTR, _PTR, _I64, *[_PTR] * 4, _I64, *[_PTR] * 4, _I64, _PTR],
+    # k, rows, ties, state, s_item
+    "check_slacks": [*[_I64] * 3, _PTR, _I64],
+    # k, m, shift, faces, ties, which, keys
+    "tie_keys": [*[_I64] * 3, *[_PTR] * 4],
     # n, words, keys, table, cap, fresh, count
     "insert_keys": [_I64, _I64, _PTR, _PTR, _I64, _PTR, _PTR],
     # n, words, keys, table, counts, cap, mult
@@ -233,6 +238,41 @@ def rank_one(
             )
         )
     return int(bounds[0]), int(bounds[1])
+
+
+def check_slacks(lib: Any, state: np.ndarray, rows: int, ties: int) -> None:
+    """Column 0 of each state (k, C, W) has ``ties`` zeros and no negative entry among its
+    first ``rows`` entries; else KernelError INVALID (a negative slack) or REMAINDER."""
+    _require(state.ndim == 3 and state.shape[2] >= rows, "check_slacks: state shape")
+    if len(state) and state.shape[1]:
+        (s_item, _) = _strides(state)
+        _run(lib.check_slacks(len(state), rows, ties, state.ctypes.data, s_item))
+
+
+def tie_keys(
+    lib: Any, faces: np.ndarray, ties: np.ndarray, shift: int, which: np.ndarray | None = None
+) -> np.ndarray:
+    """faces·2^shift + Σ_q 2^ties[t, q] for each item, t = which[i] (or i): one int64 each.
+
+    Ties outside 0 .. shift − 1, or faces of 2^(62 − shift) or more: KernelError OVERFLOW.
+    """
+    faces, ties = _int64(faces), _int64(ties)
+    k, m = len(faces), ties.shape[1]
+    _require(0 < shift <= 62 and ties.ndim == 2, "tie_keys: shapes")
+    if which is not None:
+        which = _int64(which)
+        _require(len(which) == k and _within(which, len(ties)), "tie_keys: an index")
+    else:
+        _require(len(ties) == k, "tie_keys: lengths")
+    keys = np.empty(k, dtype=np.int64)
+    if k:
+        pointer = which.ctypes.data if which is not None else None
+        _run(
+            lib.tie_keys(
+                k, m, shift, faces.ctypes.data, ties.ctypes.data, pointer, keys.ctypes.data
+            )
+        )
+    return keys
 
 
 def relint(
