@@ -63,7 +63,7 @@ from tropdeg import lattice
 from tropdeg.errors import DimensionError, InternalError
 from tropdeg.lattice import IntMatrix
 from tropdeg.models.config import Configuration
-from tropdeg.tropical.fan import Face, Fan, _independent_rays
+from tropdeg.tropical.fan import Face, Fan
 
 
 class NotGeneric(Exception):
@@ -121,7 +121,7 @@ class Problem:
 
     def embedding(self, face: Face) -> flint.fmpq_mat:
         """The (n+1+r) × (dim G + r) matrix B_G^T ⊕ I_r from z-coordinates to (w, s)."""
-        basis = face_basis(self.fan, face.rays)
+        basis = face_generators(self.fan, face.basis)
         g, n1, r = len(basis), self.n1, self.r
         entries = []
         for row in range(n1 + r):
@@ -176,17 +176,10 @@ class Problem:
         return best_j, point + direction * best
 
 
-def face_basis(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
-    """:func:`independent_generators`, memoised on the fan (it depends only on the face)."""
-    bases = fan.memo.face_bases
-    if rays not in bases:
-        bases[rays] = independent_generators(fan, rays)
-    return bases[rays]
-
-
-def independent_generators(fan: Fan, rays: tuple[int, ...]) -> IntMatrix:
-    """Lineality basis plus a maximal independent subset of the rays: a basis of span(G)."""
-    return tuple(fan.lineality) + tuple(fan.rays[i] for i in _independent_rays(fan, rays))
+def face_generators(fan: Fan, basis: Sequence[int]) -> IntMatrix:
+    """B_G: the lineality basis and the rays ``basis`` of G (its face lattice's choice, the
+    same for both engines), a basis of span(G)."""
+    return tuple(fan.lineality) + tuple(fan.rays[i] for i in basis)
 
 
 def terms_of(
@@ -197,15 +190,17 @@ def terms_of(
 ) -> IntersectionCount:
     """The terms m_σ·|det A_σ[T]| from (cone, T, |det| in the face basis of σ).
 
-    The face basis spans a sublattice of span(σ) ∩ Z^n of some index q, and the determinant
-    in a lattice basis is |det| / q.
+    The face basis (:func:`face_generators` of the face lattice's ``basis``) spans a
+    sublattice of span(σ) ∩ Z^n of some index q, and the determinant in a lattice basis is
+    |det| / q.
     """
     terms = []
     index: dict[int, int] = {}
+    top = fan.face_lattice().arrays[-1]
     for idx, tied, det in sorted(found):
         if idx not in index:
             index[idx] = lattice.lattice_index(
-                face_basis(fan, fan.maximal_cones[idx]), fan.ambient_dim
+                face_generators(fan, top.basis[idx].tolist()), fan.ambient_dim
             )
         if det % index[idx]:
             raise InternalError("a determinant is not divisible by the lattice index")

@@ -63,8 +63,6 @@ class FanMemo:
     facets: dict[tuple[int, ...], Facets] = field(default_factory=dict)
     # an integer basis of the annihilator of a face's span, by its rays (Fan.annihilator)
     kernels: dict[tuple[int, ...], IntMatrix] = field(default_factory=dict)
-    # lineality basis + independent rays of a face, by its rays (tropdeg.engine.problem)
-    face_bases: dict[tuple[int, ...], IntMatrix] = field(default_factory=dict)
     # the batched engine's arrays of the face lattice (tropdeg.engine.batched)
     batched_levels: Any = None
     # deg X, by the stable intersection with r = 0 (tropdeg.degree.degree_of_x)
@@ -607,7 +605,8 @@ def _index_set(line: str) -> list[int]:
 
 @dataclass(frozen=True)
 class Face:
-    """A face G of the fan: its rays, its facets (indices one level down), inward normals.
+    """A face G of the fan: its rays, its facets (indices one level down), inward normals,
+    and the rays ``basis`` that extend the lineality basis to a basis of span(G).
 
     ``normals[p]`` is an integer functional on R^n that vanishes on span(facet p) and is
     positive on the rays of G outside that facet.  A point w ∈ span(G) lies in relint G iff
@@ -617,6 +616,7 @@ class Face:
     rays: tuple[int, ...]
     facets: tuple[int, ...]
     normals: IntMatrix
+    basis: tuple[int, ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -736,6 +736,7 @@ class FaceLattice:
                 tuple(lvl.normal_table[lvl.normal_index[index, p]].tolist())
                 for p in range(n_facets)
             ),
+            tuple(lvl.basis[index].tolist()),
         )
 
     def __eq__(self, other: object) -> bool:
