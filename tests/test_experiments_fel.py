@@ -28,9 +28,10 @@ def test_noise_free_run_finds_the_truth_with_odd_counts() -> None:
     assert np.mean(real % 2 == 0) <= 0.01
     assert np.all(cols["n_positive_f"][ok] <= real)
     assert np.mean(cols["n_positive_f"][ok] >= 1) > 0.99  # the true f is real and positive
-    # the truth is among the real solutions: the nearest one is accurate
-    assert np.median(np.log10(cols["err_f"][ok])) < -6
-    assert np.median(np.log10(cols["err_lambda"][ok])) < -6
+    # the truth is among the real solutions: the nearest one is accurate (an error can be
+    # exactly 0)
+    assert np.median(cols["err_f"][ok]) < 1e-6
+    assert np.median(cols["err_lambda"][ok]) < 1e-6
     doc = report.summary(exp.manifest(), cols)
     assert doc["tv_distance"]["real_roots"] < 0.2  # 300 scenes: a loose sanity bound
 

@@ -16,8 +16,9 @@
  *   5. back-substitutes the last |R| rows of Z = [A_E A_R]^-1 A_B only;
  *   6. writes the transposed action matrix M_a^T (|B| × |B|);
  *   7. takes its eigenvectors (LAPACK's dgeev or zgeev, from scipy) and the points m.
- * refine_real (below) takes Gauss-Newton steps from real points, and shared_focal reads
- * f² off the solutions of the shared-focal model G.
+ * Below: refine_real takes Gauss-Newton steps from real points, shared_focal reads f² off
+ * the solutions of the shared-focal model G, and null_space_real gives the null spaces of
+ * the constraint matrices.
  * failed[b] = 1 where a pivot is exactly zero (a singular leading block), M_a^T or a point is
  * not finite, or LAPACK fails; the points of a failed instance are NaN.
  *
@@ -40,7 +41,7 @@
 #endif
 
 /* The version of the calling convention below; tropdeg/solvers/native.py refuses any other. */
-#define ABI 5
+#define ABI 6
 int tropdeg_online_abi(void) { return ABI; }
 
 /* LAPACK's dgeev and zgeev with the C signatures of scipy.linalg.cython_lapack (whose function
@@ -306,18 +307,30 @@ CLONES int refine_real(int64_t n_points, int64_t width, int64_t k, const double 
 
 /* ---- the focal length of the shared-focal model G (tropdeg/solvers/camera.py) ----------- */
 
+/* |z|², for comparisons of moduli without square roots. */
+static double norm2(double complex z) { return creal(z) * creal(z) + cimag(z) * cimag(z); }
+
+/* a / b by the textbook formula (no rescaling: an overflow or a zero b gives a non-finite
+ * quotient, which the Newton steps below skip). */
+static double complex quick_div(double complex a, double complex b) {
+    return a * conj(b) / norm2(b);
+}
+
 /* The root of largest modulus of m^3 + b m^2 + c m + d (Cardano). */
 static double complex cubic_root(double complex b, double complex c, double complex d) {
     double complex p = c - b * b / 3, q = 2 * b * b * b / 27 - b * c / 3 + d;
     double complex disc = csqrt(q * q / 4 + p * p * p / 27);
     double complex u1 = -q / 2 + disc, u2 = -q / 2 - disc;
-    double complex u = cabs(u1) >= cabs(u2) ? u1 : u2;
-    u = u == 0 ? 0 : cpow(u, 1.0 / 3.0);
+    double complex u = norm2(u1) >= norm2(u2) ? u1 : u2;
+    if (u != 0) { /* the principal cube root */
+        double arg = carg(u) / 3;
+        u = cbrt(cabs(u)) * (cos(arg) + I * sin(arg));
+    }
     const double complex w = -0.5 + 0.86602540378443864676 * I; /* exp(2πi/3) */
     double complex best = 0, uk = u;
     for (int k = 0; k < 3; k++, uk *= w) {
         double complex m = (uk != 0 ? uk - p / (3 * uk) : 0) - b / 3;
-        if (k == 0 || cabs(m) > cabs(best)) best = m;
+        if (k == 0 || norm2(m) > norm2(best)) best = m;
     }
     return best;
 }
@@ -341,7 +354,7 @@ static void quartic_roots(const double complex *coef, double complex *t) {
             double complex x = t[i];
             double complex f = (((coef[0] * x + coef[1]) * x + coef[2]) * x + coef[3]) * x + coef[4];
             double complex df = ((4 * coef[0] * x + 3 * coef[1]) * x + 2 * coef[2]) * x + coef[3];
-            double complex step = f / df;
+            double complex step = quick_div(f, df);
             if (isfinite(creal(step)) && isfinite(cimag(step))) t[i] = x - step;
         }
 }
@@ -394,9 +407,9 @@ int shared_focal(int64_t n, const double complex *x, double complex *out) {
         quartic_roots(quartic, roots);
         double least = INFINITY;
         for (int i = 0; i < 4; i++) {
-            double complex t = roots[i], v = 0, pw = 1 / (t * t);
+            double complex t = roots[i], v = 0, pw = quick_div(1, t * t);
             for (int k = 0; k < 5; k++, pw *= t) v += c[k] * pw;
-            double size = cabs(v);
+            double size = norm2(v);
             if (!isfinite(size)) size = INFINITY;
             if (i == 0 || size < least) least = size, best = t;
         }
@@ -413,6 +426,68 @@ int shared_focal(int64_t n, const double complex *x, double complex *out) {
             if (cfinite(step)) best -= step;
         }
         out[s] = ok ? best : NAN;
+    }
+    return 0;
+}
+
+/* ---- null spaces of the constraint matrices (tropdeg/solvers/camera.py: null_space) ------ */
+
+/* For each of `batch` real matrices C (d × width, row-major): an orthonormal basis of its null
+ * space, kern (width × (width - d), row-major), from a Householder QR with column pivoting of
+ * C^T (the last width - d columns of Q), and deficient = |R_dd| <= tol |R_11| (the pivoted
+ * diagonal of R does not increase, so a rank below d shows there).  work: width * d + d. */
+int null_space_real(int64_t batch, int64_t d, int64_t width, const double *c, double tol,
+                    double *kern, uint8_t *deficient, double *work) {
+    const int64_t k = width - d;
+    double *a = work, *vv = a + width * d;
+    for (int64_t b = 0; b < batch; b++) {
+        const double *C = c + b * d * width;
+        double *K = kern + b * width * k;
+        /* a: the columns of C^T (the rows of C), column-major */
+        for (int64_t i = 0; i < d * width; i++) a[i] = C[i];
+        double r_first = 0, r_last = 0;
+        for (int64_t j = 0; j < d; j++) {
+            int64_t p = j;
+            double best = -1;
+            for (int64_t l = j; l < d; l++) {
+                double s = 0;
+                for (int64_t i = j; i < width; i++) s += a[l * width + i] * a[l * width + i];
+                if (s > best) best = s, p = l;
+            }
+            if (p != j)
+                for (int64_t i = 0; i < width; i++) {
+                    double t = a[j * width + i];
+                    a[j * width + i] = a[p * width + i], a[p * width + i] = t;
+                }
+            double *v = a + j * width, norm = sqrt(best > 0 ? best : 0);
+            double r = v[j] >= 0 ? -norm : norm; /* R_jj; v = x - R_jj e_1 */
+            if (j == 0) r_first = fabs(r);
+            r_last = fabs(r);
+            v[j] -= r;
+            double vn = 0;
+            for (int64_t i = j; i < width; i++) vn += v[i] * v[i];
+            vv[j] = vn;
+            if (vn == 0) continue; /* x = 0: H_j = I */
+            for (int64_t l = j + 1; l < d; l++) {
+                double *y = a + l * width, dot = 0;
+                for (int64_t i = j; i < width; i++) dot += v[i] * y[i];
+                double f = 2 * dot / vn;
+                for (int64_t i = j; i < width; i++) y[i] -= f * v[i];
+            }
+        }
+        deficient[b] = !(r_last > tol * r_first);
+        /* column l of K: Q e_{d+l} = H_0 H_1 ... H_{d-1} e_{d+l} */
+        for (int64_t l = 0; l < k; l++) {
+            for (int64_t i = 0; i < width; i++) K[i * k + l] = i == d + l;
+            for (int64_t j = d - 1; j >= 0; j--) {
+                const double *v = a + j * width;
+                if (vv[j] == 0) continue;
+                double dot = 0;
+                for (int64_t i = j; i < width; i++) dot += v[i] * K[i * k + l];
+                double f = 2 * dot / vv[j];
+                for (int64_t i = j; i < width; i++) K[i * k + l] -= f * v[i];
+            }
+        }
     }
     return 0;
 }

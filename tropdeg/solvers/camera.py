@@ -120,11 +120,20 @@ class ConstraintSpec:
 
 
 def null_space(c: np.ndarray, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
-    """Orthonormal null-space bases (B, N+1, k) of C (B, d, N+1) by SVD, and a rank flag.
+    """Orthonormal null-space bases (B, N+1, k) of C (B, d, N+1), and a rank flag.
 
-    ``deficient[b]`` is True where σ_d/σ_1 < ``tol``: the pairs do not cut a linear space of
-    the expected dimension (repeated or degenerate correspondences).
+    ``deficient[b]`` is True where the pairs do not cut a linear space of the expected
+    dimension (repeated or degenerate correspondences): σ_d/σ_1 ≤ ``tol`` from an SVD, or,
+    for real C with the C kernel (:func:`tropdeg.solvers.native.null_space_real`),
+    |R_dd|/|R_11| ≤ ``tol`` from a Householder QR of Cᵀ with column pivoting, which is as
+    good a test of rank d and a tenth of the cost.
     """
+    if c.dtype == np.float64:
+        from tropdeg.solvers import native
+
+        lib = native.library()
+        if lib is not None:
+            return native.null_space_real(lib, c, tol)
     d = c.shape[-2]
     _, sv, vh = np.linalg.svd(c)
     deficient = sv[:, d - 1] <= tol * sv[:, 0]

@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from tropdeg.solvers.online import Template
     from tropdeg.solvers.problem import SparsePoly
 
-ABI = 5
+ABI = 6
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -58,6 +58,7 @@ _SIGNATURES = {
     "online_complex": _ARGS,
     "refine_real": _REFINE_ARGS,
     "shared_focal": [_I64, _PTR, _PTR],
+    "null_space_real": [_I64, _I64, _I64, _PTR, ctypes.c_double, _PTR, _PTR, _PTR],
 }
 
 
@@ -462,3 +463,22 @@ def shared_focal(lib: ctypes.CDLL, x: np.ndarray) -> np.ndarray:
     if code != 0:
         raise InternalError(f"the shared-focal kernel returned {code}")
     return out.reshape(x.shape[:-2])
+
+
+def null_space_real(lib: ctypes.CDLL, c: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal null-space bases (B, N+1, k) of real C (B, d, N+1) and a rank flag, by a
+    Householder QR of Cᵀ with column pivoting (``deficient``: |R_dd| ≤ tol |R_11|)."""
+    cc = np.ascontiguousarray(c, dtype=np.float64)
+    batch, d, width = cc.shape
+    if d >= width:
+        raise InternalError("null_space_real: C has no null space")
+    kern = np.empty((batch, width, width - d), dtype=np.float64)
+    deficient = np.zeros(batch, dtype=np.uint8)
+    work = np.empty(width * d + d, dtype=np.float64)
+    code = lib.null_space_real(
+        batch, d, width, cc.ctypes.data, tol, kern.ctypes.data, deficient.ctypes.data,
+        work.ctypes.data,
+    )  # fmt: skip
+    if code != 0:
+        raise InternalError(f"the null-space kernel returned {code}")
+    return kern, deficient.astype(bool)
