@@ -379,12 +379,13 @@ class RefineProgram:
         coef: list[float] = []
         start: list[int] = [0]
         variables: list[int] = []
-        for i, g in enumerate(polys):
-            for c, e in g:
-                poly.append(i)
-                coef.append(float(c))
-                variables.extend(j for j, a in enumerate(e) for _ in range(a))
-                start.append(len(variables))
+        # by degree: the kernel's loop over terms then takes one branch at a time
+        terms = sorted(((sum(e), i, c, e) for i, g in enumerate(polys) for c, e in g))
+        for _, i, c, e in terms:
+            poly.append(i)
+            coef.append(float(c))
+            variables.extend(j for j, a in enumerate(e) for _ in range(a))
+            start.append(len(variables))
         program = cls(
             width=width,
             n_polys=len(polys),
