@@ -54,15 +54,15 @@ typedef void zgeev_t(char *jobvl, char *jobvr, int *n, double complex *a, int *l
                      int *ldvr, double complex *work, int *lwork, double *rwork, int *info);
 
 /* The doubles of scratch that EIGEN needs for |B| = nb and k = n_gamma + 1 (LAPACK's work
- * space included). */
+ * space and the nb × k values of γ included). */
 #define WORK(nb) (64 * (nb))
 int64_t online_eig_scratch(int64_t nb, int64_t k) {
-    return 6 * nb + 2 * nb * nb + 2 * WORK(nb) + 2 * k;
+    return 6 * nb + 2 * nb * nb + 2 * WORK(nb) + 2 * nb * k;
 }
 
 /* From an eigenvector v (nb) of M_a^T: γ_l = Σ conj(v_b) v_{γ_l b} / Σ |v_b|² over the pairs
- * (b, γ_l b) in B (the ratio v_{γ_l b} / v_b weighted towards the largest entries), and the
- * point m = K (γ_1, ..., γ_n, 1) (width). */
+ * (b, γ_l b) in B (the ratio v_{γ_l b} / v_b weighted towards the largest entries), and
+ * γ_{n_gamma} = 1. */
 static void point(const double complex *v, int64_t n_gamma, const int64_t *ex_src,
                   const int64_t *ex_dst, const int64_t *ex_start, double complex *gamma) {
     for (int64_t l = 0; l < n_gamma; l++) {
@@ -83,12 +83,13 @@ static void point(const double complex *v, int64_t n_gamma, const int64_t *ex_sr
 #define FINITE(x) isfinite(x)
 #define NAME online_real
 #define EIGEN eigen_real
-/* dgeev on M_a^T (column-major, overwritten); 1 if LAPACK fails or a point is not finite. */
+/* dgeev on M_a^T (column-major, overwritten): γ (nb × k, see point) for each eigenvector;
+ * 1 if LAPACK fails. */
 static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, int64_t n_gamma,
                       const int64_t *ex_src, const int64_t *ex_dst, const int64_t *ex_start,
-                      const double *K, int64_t width, int64_t k, double complex *pts) {
+                      double complex *gammas) {
     double *wr = eig, *wi = wr + nb, *vr = wi + nb, *work = vr + nb * nb;
-    double complex *v = (double complex *)(work + WORK(nb)), *gamma = v + nb;
+    double complex *v = (double complex *)(work + WORK(nb));
     int n = (int)nb, lwork = WORK(nb), info = 0, one = 1;
     ((dgeev_t *)geev)("N", "V", &n, mat, &n, wr, wi, NULL, &one, vr, &n, work, &lwork, &info);
     if (info != 0) return 1;
@@ -103,14 +104,7 @@ static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, in
             const double *r0 = vr + first * nb, *i0 = r0 + nb;
             for (int64_t c = 0; c < nb; c++) v[c] = r0[c] + sign * I * i0[c];
         }
-        point(v, n_gamma, ex_src, ex_dst, ex_start, gamma);
-        double complex *m = pts + e * width;
-        for (int64_t j = 0; j < width; j++) {
-            double complex acc = 0;
-            for (int64_t l = 0; l <= n_gamma; l++) acc += K[j * k + l] * gamma[l];
-            if (!isfinite(creal(acc)) || !isfinite(cimag(acc))) return 1;
-            m[j] = acc;
-        }
+        point(v, n_gamma, ex_src, ex_dst, ex_start, gammas + e * (n_gamma + 1));
     }
     return 0;
 }
@@ -126,27 +120,18 @@ static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, in
 #define FINITE(x) (isfinite(creal(x)) && isfinite(cimag(x)))
 #define NAME online_complex
 #define EIGEN eigen_complex
-/* zgeev on M_a^T (column-major, overwritten); 1 if LAPACK fails or a point is not finite. */
+/* zgeev on M_a^T (column-major, overwritten): γ (nb × k, see point) for each eigenvector;
+ * 1 if LAPACK fails. */
 static int eigen_complex(int64_t nb, double complex *mat, const void *geev, double *eig,
                          int64_t n_gamma, const int64_t *ex_src, const int64_t *ex_dst,
-                         const int64_t *ex_start, const double complex *K, int64_t width,
-                         int64_t k, double complex *pts) {
+                         const int64_t *ex_start, double complex *gammas) {
     double complex *w = (double complex *)eig, *vr = w + nb, *work = vr + nb * nb;
     double *rwork = (double *)(work + WORK(nb));
-    double complex *gamma = (double complex *)(rwork + 2 * nb);
     int n = (int)nb, lwork = WORK(nb), info = 0, one = 1;
     ((zgeev_t *)geev)("N", "V", &n, mat, &n, w, NULL, &one, vr, &n, work, &lwork, rwork, &info);
     if (info != 0) return 1;
-    for (int64_t e = 0; e < nb; e++) {
-        point(vr + e * nb, n_gamma, ex_src, ex_dst, ex_start, gamma);
-        double complex *m = pts + e * width;
-        for (int64_t j = 0; j < width; j++) {
-            double complex acc = 0;
-            for (int64_t l = 0; l <= n_gamma; l++) acc += K[j * k + l] * gamma[l];
-            if (!isfinite(creal(acc)) || !isfinite(cimag(acc))) return 1;
-            m[j] = acc;
-        }
-    }
+    for (int64_t e = 0; e < nb; e++)
+        point(vr + e * nb, n_gamma, ex_src, ex_dst, ex_start, gammas + e * (n_gamma + 1));
     return 0;
 }
 #include "_online_body.h"

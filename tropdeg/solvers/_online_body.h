@@ -133,12 +133,31 @@ CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
         }
         int finite = 1;
         for (int64_t i = 0; i < nb * nb; i++) finite &= FINITE(mat[i]);
-        /* 7. the eigenvectors v of M_a^T and the points m = K (γ, 1) */
+        /* 7. the eigenvectors v of M_a^T and the points m = K (γ, 1), divided by their
+         * entry of largest modulus (which becomes 1: phase and scale fixed) */
         failed[b] = !finite;
         if (pts) {
+            double complex *gammas = (double complex *)(eig + online_eig_scratch(nb, k)) - nb * k;
             if (finite)
-                failed[b] = EIGEN(nb, mat, geev, eig, n_gamma, ex_src, ex_dst, ex_start, K,
-                                  width, k, pts);
+                failed[b] = EIGEN(nb, mat, geev, eig, n_gamma, ex_src, ex_dst, ex_start, gammas);
+            for (int64_t e = 0; e < nb && !failed[b]; e++) {
+                double complex *m = pts + e * width;
+                const double complex *gam = gammas + e * k;
+                int64_t top = 0;
+                double size = -1;
+                for (int64_t j = 0; j < width; j++) {
+                    double complex acc = 0;
+                    for (int64_t l = 0; l < k; l++) acc += K[j * k + l] * gam[l];
+                    m[j] = acc;
+                    double a2 = creal(acc) * creal(acc) + cimag(acc) * cimag(acc);
+                    if (a2 > size) size = a2, top = j;
+                }
+                double complex unit = m[top];
+                for (int64_t j = 0; j < width; j++) {
+                    m[j] = j == top ? 1 : m[j] / unit;
+                    if (!isfinite(creal(m[j])) || !isfinite(cimag(m[j]))) failed[b] = 1;
+                }
+            }
             if (failed[b])
                 for (int64_t i = 0; i < nb * width; i++) pts[i] = NAN;
         }

@@ -307,6 +307,9 @@ def run(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Points m (B, |B|, N+1) of X_[u] ∩ L for kernels (B, N+1, k), and a failure flag.
 
+    Each point is divided by its entry of largest modulus, as
+    :func:`tropdeg.solvers.online.unit_phase` does.
+
     ``failed[b]`` is True where a pivot of the leading block is exactly zero, M_aᵀ or a point
     is not finite, or LAPACK's eigensolver fails; those points are NaN.  With
     ``points=False`` the first array is instead the transposed action matrices M_aᵀ

@@ -31,7 +31,7 @@ from tropdeg.solvers import native
 from tropdeg.solvers.expand import Expander, PolyEval
 from tropdeg.solvers.problem import Camera, Coordinate, Problem
 
-__all__ = ["FORMAT", "Template", "load_template", "stability"]
+__all__ = ["FORMAT", "Template", "load_template", "stability", "unit_phase"]
 
 FORMAT = "tropdeg-solver-template"
 FORMAT_VERSION = 1
@@ -328,6 +328,7 @@ class Template:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Points m (B, |B|, N+1) of X_[u] ∩ L for null-space bases (B, N+1, k), and a flag.
 
+        Each point is divided by its entry of largest modulus (:func:`unit_phase`).
         ``failed[b]`` is True where the leading block is singular or the eigenvectors are not
         finite; those rows of m are NaN (never a guess).
         """
@@ -371,7 +372,7 @@ class Template:
                         np.abs(vs) ** 2, axis=1
                     )
         homog = np.concatenate([gammas, np.ones((batch, 1, nb), dtype=gammas.dtype)], axis=1)
-        m = np.einsum("bjl,bls->bsj", kernel.astype(homog.dtype), homog)
+        m = unit_phase(np.einsum("bjl,bls->bsj", kernel.astype(homog.dtype), homog))
         bad = ~np.all(np.isfinite(m.reshape(batch, -1)), axis=1)
         failed |= bad
         m[failed] = np.nan
@@ -425,6 +426,18 @@ class Template:
         m_act[:, bi, bj] = 1.0
         m_act[:, :, rj] = -np.swapaxes(zr[:, rq, :], 1, 2)
         return np.swapaxes(m_act, 1, 2), failed
+
+
+def unit_phase(m: np.ndarray) -> np.ndarray:
+    """Points m (..., N+1) divided by their entry of largest modulus (NaN rows stay NaN).
+
+    The result has max_j |m_j| = 1, and that entry is 1: phase and scale are fixed.
+    """
+    size = m.real**2 + m.imag**2 if np.iscomplexobj(m) else m**2
+    size[np.isnan(size)] = -1.0
+    top = np.take_along_axis(m, np.argmax(size, axis=-1)[..., None], axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return m / top
 
 
 LU_ROWS = 40

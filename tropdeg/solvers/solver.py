@@ -15,7 +15,7 @@ import numpy as np
 from tropdeg.errors import SolverError
 from tropdeg.solvers import camera as cam
 from tropdeg.solvers.expand import Expander
-from tropdeg.solvers.online import Template, load_template, relative_residuals
+from tropdeg.solvers.online import Template, load_template, relative_residuals, unit_phase
 from tropdeg.solvers.problem import Problem, exact_camera_terms
 
 __all__ = ["BatchSolutions", "PolynomialSystem", "Solutions", "Solver"]
@@ -144,18 +144,6 @@ class PolynomialSystem:
         ]
 
 
-def _unit_phase(m: np.ndarray) -> np.ndarray:
-    """Points m (..., N+1) divided by their entry of largest modulus (NaN rows stay NaN).
-
-    The result has max_j |m_j| = 1, and that entry is 1: phase and scale are fixed.
-    """
-    size = m.real**2 + m.imag**2 if np.iscomplexobj(m) else m**2
-    size[np.isnan(size)] = -1.0
-    top = np.take_along_axis(m, np.argmax(size, axis=-1)[..., None], axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return m / top
-
-
 class Solver:
     """A minimal solver read from a template (built-in or a file).
 
@@ -255,7 +243,7 @@ class Solver:
         kernel, deficient = cam.null_space(c)
         m, failed = self.template.solve_kernels(kernel, method=self.method)
         failed = failed | deficient
-        mn = _unit_phase(m)
+        mn = m  # largest entry 1 (unit_phase)
         mn[failed] = np.nan
         if refine:
             mn = self._refine_real(mn, failed, kernel, refine)
@@ -268,7 +256,7 @@ class Solver:
     ) -> np.ndarray:
         """Gauss–Newton on the solutions that are real up to 1e-4 (the ones RANSAC uses).
 
-        ``mn`` are the points with their largest entry 1 (:func:`_unit_phase`), and so are
+        ``mn`` are the points with their largest entry 1 (:func:`unit_phase`), and so are
         the refined ones.  For real data they are refined in real arithmetic; complex
         solutions are left as the eigenvectors gave them.
         """
@@ -283,7 +271,7 @@ class Solver:
         if real_data:
             start, kernel = start.real, kernel.real
         out = mn.copy()
-        out[b_idx, s_idx] = _unit_phase(self.template.refine(kernel, b_idx, start, steps))
+        out[b_idx, s_idx] = unit_phase(self.template.refine(kernel, b_idx, start, steps))
         return out
 
     def solve_kernels(self, kernel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
