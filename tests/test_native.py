@@ -304,14 +304,23 @@ def test_tie_keys_match_numpy(monkeypatch):
         native.tie_keys(native.library(), faces, ties, 5)  # a tie beyond the shift
 
 
-def test_check_slacks_refuses_what_the_engine_excludes():
+def test_rank_one_checks_the_slacks_of_new_vertices():
+    """With ``slacks`` = (rows, ties), column 0 of each result has exactly ``ties`` zeros and no
+    negative entry among its first rows (the engine's check of a new vertex)."""
     lib = native.library()
-    state = np.ones((3, 2, 6), dtype=np.int64)
-    state[:, 0, :2] = 0  # two tie rows each
-    native.check_slacks(lib, state, 5, 2)  # entries beyond the rows are not slacks
-    for value, code in ((-1, native.INVALID), (0, native.REMAINDER)):
-        bad = state.copy()
+    one = np.ones(2, dtype=np.int64)
+    m = np.ones((2, 2, 6), dtype=np.int64)
+    m[:, 0, :2] = 0  # two tie rows each; entries beyond the rows are not slacks
+    zero = np.zeros((2, 6), dtype=np.int64)
+    out = np.empty((2, 2, 6), dtype=np.int64)
+    native.rank_one(lib, np.arange(2), one, m, zero[:, :2], zero, one, out, True, (5, 2))
+    for value in (-1, 0):
+        bad = m.copy()
         bad[1, 0, 3] = value
         with pytest.raises(native.KernelError) as refused:
-            native.check_slacks(lib, bad, 5, 2)
-        assert refused.value.code == code
+            native.rank_one(lib, np.arange(2), one, bad, zero[:, :2], zero, one, out, True, (5, 2))
+        assert refused.value.code == native.INVALID
+        with pytest.raises(InternalError, match="second new tight row"):
+            batched._kernel(
+                native.rank_one, np.arange(2), one, bad, zero[:, :2], zero, one, out, True, (5, 2)
+            )

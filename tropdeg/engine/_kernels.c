@@ -26,7 +26,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 9
+#define ABI 10
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -142,12 +142,16 @@ static int64_t max_abs(int64_t bound, int64_t x) { return x > bound ? x : (-x > 
  * and divided exactly by a multiplication with the inverse of the odd part of div modulo 2^64,
  * verified by multiplying back (|q| <= 2^62 / div, so q * div cannot overflow).  Otherwise the
  * numerator is formed in 128 bits and divided the same way (a 128-bit division only to tell a
- * remainder from a quotient of 2^62 / div or more). */
+ * remainder from a quotient of 2^62 / div or more).
+ *
+ * With ties >= 0, column 0 of every out[i] must be the slacks of a new vertex: among its first
+ * `rows` entries exactly `ties` zeros and no negative entry; anything else is INVALID (an
+ * infeasible vertex, or a second new tight row: an internal error of the engine). */
 int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const int64_t *a,
              const int64_t *M,
              int64_t m_item, int64_t m_col, const int64_t *u, int64_t u_item, const int64_t *v,
              int64_t v_item, const int64_t *div, int64_t *out, int64_t o_item, int64_t small,
-             int64_t *bounds) {
+             int64_t *bounds, int64_t rows, int64_t ties) {
     int64_t b0 = 0, b1 = 0;
     for (int64_t i = 0; i < k; i++) {
         int64_t ai = a[i], di = div[i];
@@ -197,6 +201,14 @@ int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const i
             }
             if (c == 0) {
                 b0 = b > b0 ? b : b0;
+                if (ties >= 0) {
+                    int64_t zeros = 0;
+                    for (int64_t w = 0; w < rows; w++) {
+                        if (o[w] < 0) return INVALID;
+                        zeros += o[w] == 0;
+                    }
+                    if (zeros != ties) return INVALID;
+                }
             } else {
                 b1 = b > b1 ? b : b1;
             }
@@ -239,24 +251,6 @@ int relint(int64_t k, int64_t n, int64_t f, const int64_t *faces, const int64_t 
             if (hw < 0) inside = 0;
         }
         out[i] = inside;
-    }
-    return OK;
-}
-
-/* The slacks of new vertices: for items i < k, column 0 of the state (row i at state +
- * i*s_item) has exactly `ties` zeros and no negative entry among its first `rows` entries
- * (the tie rows are tight, the others positive).  A negative slack is INVALID (an infeasible
- * vertex), another number of zeros REMAINDER (a second new tight row); both are internal
- * errors of the engine. */
-int check_slacks(int64_t k, int64_t rows, int64_t ties, const int64_t *state, int64_t s_item) {
-    for (int64_t i = 0; i < k; i++) {
-        const int64_t *slack = state + i * s_item;
-        int64_t zeros = 0;
-        for (int64_t j = 0; j < rows; j++) {
-            if (slack[j] < 0) return INVALID;
-            zeros += slack[j] == 0;
-        }
-        if (zeros != ties) return REMAINDER;
     }
     return OK;
 }

@@ -207,6 +207,10 @@ def _kernel(call: Callable[..., Any], *args: Any) -> Any:
             raise NotGenericBatch("tie in a ratio test") from None
         if exc.code == native.REMAINDER:
             raise InternalError("batched engine: an exact division leaves a remainder") from None
+        if exc.code == native.INVALID:
+            raise InternalError(
+                "batched engine: a new vertex is infeasible or has a second new tight row"
+            ) from None
         raise CapacityLimit(
             "an entry of a vertex state reaches 2^62 (int64 holds the state)"
         ) from None
@@ -616,14 +620,14 @@ class Engine:
             raise NotGenericBatch("a point lies on a wall of the fan")
         return np.all((hz > 0) | ~mask, axis=1)
 
-    @staticmethod
     def _pivot(
-        points: _Points, idx: np.ndarray, p: np.ndarray, j: np.ndarray, out: np.ndarray
+        self, points: _Points, idx: np.ndarray, p: np.ndarray, j: np.ndarray, out: np.ndarray
     ) -> tuple[np.ndarray, tuple[int, int]]:
         """The breadth-first step M' = (a·M + M[:, p+1] ⊗ u) / c of the module docstring.
 
-        For the items ``points[idx]``, leaving tie p for row j; M' is written to ``out``.
-        Returns (c' = a, (max |M'[:, 0]|, max |M'[:, 1:]|)).
+        For the items ``points[idx]``, leaving tie p for row j; M' is written to ``out`` (the
+        C kernel also checks its slacks, :meth:`_check_slacks`).  Returns (c' = a, (max
+        |M'[:, 0]|, max |M'[:, 1:]|)).
         """
         state = points.state
         ar = np.arange(len(idx))
@@ -639,7 +643,8 @@ class Engine:
         )
         lib = native.library()
         if lib is not None:
-            return a, _kernel(native.rank_one, idx, a, state, u, col, scale, out, small)
+            slacks = (self.rows, points.ties.shape[1])
+            return a, _kernel(native.rank_one, idx, a, state, u, col, scale, out, small, slacks)
         if small:
             num = a[:, None, None] * state[idx] + u[:, :, None] * col[:, None, :]
             out[...] = _exact_divide(num, scale)
@@ -656,22 +661,12 @@ class Engine:
         return a, (_bound(out[:, 0]), _bound(out[:, 1:]))
 
     def _check_slacks(self, state: np.ndarray, m: int) -> None:
-        """The m tie rows have slack 0 and the others positive (in C, or numpy).
+        """The m tie rows have slack 0 and the others positive (numpy; the C kernel
+        ``rank_one`` checks it as it writes the states).
 
         A strict ratio test makes exactly one new row tight, so anything else is an error of
         the engine, not of ξ: InternalError.
         """
-        lib = native.library()
-        if lib is not None:
-            try:
-                native.check_slacks(lib, state, self.rows, m)
-            except native.KernelError as exc:
-                if exc.code == native.INVALID:
-                    raise InternalError("batched engine: an infeasible vertex") from None
-                raise InternalError(
-                    "batched engine: a vertex with a second new tight row"
-                ) from None
-            return
         slack = state[:, 0, : self.rows]
         if np.any(slack < 0):
             raise InternalError("batched engine: an infeasible vertex")
@@ -814,7 +809,8 @@ class Engine:
         if lib is not None:
             u = points.state[pt, :, j]
             b_slack, b_dir = _kernel(
-                native.rank_one, pt, a, points.state, u, delta, scale * index, new, small
+                *(native.rank_one, pt, a, points.state, u, delta, scale * index, new, small),
+                (self.rows, m_f + 1),
             )
             last = new[:, m_f + 1]  # −c_F·δ / (c_F·q) = −δ/q, and q is mostly 1
             np.negative(delta, out=last)
@@ -843,7 +839,8 @@ class Engine:
                 num[:, m_f + 1] = -d * scale[sl].astype(object)[:, None]
                 new[sl] = _to_int64(_exact_divide_object(num, scale[sl] * index[sl]))
             bounds = None
-        self._check_slacks(new, m_f + 1)
+        if lib is None:
+            self._check_slacks(new, m_f + 1)
         scales = _exact_divide(a, index)
         if bounds is not None:
             bounds = (bounds[0], bounds[1], _bound(scales))
@@ -971,7 +968,8 @@ class Engine:
                 break
             out = store.reserve(len(i_idx))
             scale, (b_slack, b_dir) = self._pivot(points, i_idx, p_idx, j_idx, out)
-            self._check_slacks(out, m)
+            if native.library() is None:
+                self._check_slacks(out, m)
             points = store.commit(
                 points.faces[i_idx], ties, scale, p_idx, (max(b_slack, b_dir), b_dir, _bound(scale))
             )

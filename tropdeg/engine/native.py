@@ -4,13 +4,12 @@ They are built when tropdeg is installed with a C compiler (``setup.py``; option
 them, or with ``TROPDEG_KERNELS=numpy`` in the environment, the engine runs the same exact
 steps in numpy.  :func:`library` returns None then; :func:`status` says which is in use.
 
-:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`check_slacks`,
-:func:`relint`, :func:`tie_keys`, :func:`key_counts`, :func:`level_cofaces` and
-:class:`KeySet` marshal numpy arrays (int64, last axis contiguous;
-strides are passed in elements), check the shapes and indices the C code relies on, and raise
-:class:`KernelError` with the kernel's return code when it refuses; arguments that break what
-the C code relies on (a bug of the caller) raise :class:`~tropdeg.errors.InternalError` before
-the call.
+:func:`ratio_test`, :func:`enter_walks`, :func:`rank_one`, :func:`relint`, :func:`tie_keys`,
+:func:`key_counts`, :func:`level_cofaces` and :class:`KeySet` marshal numpy arrays (int64, last
+axis contiguous; strides are passed in elements), check the shapes and indices the C code
+relies on, and raise :class:`KernelError` with the kernel's return code when it refuses;
+arguments that break what the C code relies on (a bug of the caller) raise
+:class:`~tropdeg.errors.InternalError` before the call.
 """
 
 from __future__ import annotations
@@ -28,11 +27,12 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
-ABI = 9
+ABI = 10
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
-_RANK_ONE_TAIL = (_PTR, _PTR, _I64, _I64, _PTR)  # div, out; o_item, small; bounds
+_RANK_ONE_TAIL = (_PTR, _PTR, _I64, _I64, _PTR, _I64, _I64)  # div, out; o_item, small; bounds;
+# rows, ties
 # The argument types, in the order of the C prototypes.
 _SIGNATURES = {
     # k, d, rows; slack, s_item; rates, r_item, r_dir; out
@@ -44,8 +44,6 @@ _SIGNATURES = {
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, _I64, _I64, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
     # k, n, f; faces, table, k_table, index, facets, a; zs, z_item; zc, xi, s; wp, w_item; out
     "relint": [*[_I64] * 3, _PTR, _PTR, _I64, *[_PTR] * 4, _I64, *[_PTR] * 4, _I64, _PTR],
-    # k, rows, ties, state, s_item
-    "check_slacks": [*[_I64] * 3, _PTR, _I64],
     # k, m, shift, faces, ties, which, keys
     "tie_keys": [*[_I64] * 3, *[_PTR] * 4],
     # n, words, keys, table, cap, fresh, count
@@ -211,18 +209,23 @@ def rank_one(
     div: np.ndarray,
     out: np.ndarray,
     small: bool,
+    slacks: tuple[int, int] | None = None,
 ) -> tuple[int, int]:
     """out[i] = (a_i·M[idx_i] + u_i ⊗ v_i) / div_i, exactly.
 
     M (·, C, W), u (k, C), v (k, W), out (k, C', W) with C' ≥ C (columns C.. are left alone).
-    ``small``: |a·M| + |u·v| < 2^62 is known, so int64 suffices.  Returns the bounds max |out|
-    over column 0 and over the columns 1..C − 1.
+    ``small``: |a·M| + |u·v| < 2^62 is known, so int64 suffices.  With ``slacks`` = (rows,
+    ties), column 0 of each out[i] must have exactly ``ties`` zeros and no negative entry
+    among its first ``rows`` entries (the slacks of a new vertex), else KernelError INVALID.
+    Returns the bounds max |out| over column 0 and over the columns 1..C − 1.
     """
     k, cols = u.shape
     width = m.shape[2]
+    rows, ties = slacks if slacks is not None else (0, -1)
     _require(len(idx) == len(a) == len(div) == k and v.shape == (k, width), "rank_one: lengths")
     _require(m.shape[1] >= cols and out.shape[1] >= cols, "rank_one: columns")
     _require(_within(np.asarray(idx), len(m)), "rank_one: an index")
+    _require(0 <= rows <= width, "rank_one: the slack rows")
     bounds = np.zeros(2, dtype=np.int64)
     if k:
         idx, a, div = (_int64(x) for x in (idx, a, div))
@@ -234,19 +237,10 @@ def rank_one(
             lib.rank_one(
                 *(k, cols, width, idx.ctypes.data, a.ctypes.data, m.ctypes.data, m_item, m_col),
                 *(u.ctypes.data, u_item, v.ctypes.data, v_item, div.ctypes.data),
-                *(out.ctypes.data, o_item, int(small), bounds.ctypes.data),
+                *(out.ctypes.data, o_item, int(small), bounds.ctypes.data, rows, ties),
             )
         )
     return int(bounds[0]), int(bounds[1])
-
-
-def check_slacks(lib: Any, state: np.ndarray, rows: int, ties: int) -> None:
-    """Column 0 of each state (k, C, W) has ``ties`` zeros and no negative entry among its
-    first ``rows`` entries; else KernelError INVALID (a negative slack) or REMAINDER."""
-    _require(state.ndim == 3 and state.shape[2] >= rows, "check_slacks: state shape")
-    if len(state) and state.shape[1]:
-        (s_item, _) = _strides(state)
-        _run(lib.check_slacks(len(state), rows, ties, state.ctypes.data, s_item))
 
 
 def tie_keys(
