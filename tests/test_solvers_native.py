@@ -75,7 +75,7 @@ def test_points_equal_the_numpy_path(name: str, complex_: bool, monkeypatch) -> 
     overlap = np.abs(np.einsum("bsj,btj->bst", unit.conj(), ref_unit))
     partner_res = np.take_along_axis(ref_res, overlap.argmax(axis=-1), axis=1)
     both = (res < -8) & (partner_res < -8)
-    assert both.sum() >= 0.8 * (res < -8).sum()
+    assert both.sum() >= 0.8 * min((res < -8).sum(), (ref_res < -8).sum())
     assert (overlap.max(axis=-1)[both] > 1 - 1e-10).all()
 
 

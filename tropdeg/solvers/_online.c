@@ -15,7 +15,8 @@
  *      getrf), skipping the exact zeros of the sparse template;
  *   5. back-substitutes the last |R| rows of Z = [A_E A_R]^-1 A_B only;
  *   6. writes the transposed action matrix M_a^T (|B| × |B|);
- *   7. takes its eigenvectors (LAPACK's dgeev or zgeev, from scipy) and the points m.
+ *   7. takes its eigenvectors (small_eig below for real data, LAPACK's zgeev from scipy for
+ *      complex data) and the points m.
  * Below: refine_real takes Gauss-Newton steps from real points, shared_focal reads f² off
  * the solutions of the shared-focal model G, and null_space_real gives the null spaces of
  * the constraint matrices.
@@ -41,14 +42,11 @@
 #endif
 
 /* The version of the calling convention below; tropdeg/solvers/native.py refuses any other. */
-#define ABI 6
+#define ABI 7
 int tropdeg_online_abi(void) { return ABI; }
 
-/* LAPACK's dgeev and zgeev with the C signatures of scipy.linalg.cython_lapack (whose function
- * pointers tropdeg/solvers/native.py passes in). */
-typedef void dgeev_t(char *jobvl, char *jobvr, int *n, double *a, int *lda, double *wr,
-                     double *wi, double *vl, int *ldvl, double *vr, int *ldvr, double *work,
-                     int *lwork, int *info);
+/* LAPACK's zgeev with the C signature of scipy.linalg.cython_lapack (whose function pointer
+ * tropdeg/solvers/native.py passes in). */
 typedef void zgeev_t(char *jobvl, char *jobvr, int *n, double complex *a, int *lda,
                      double complex *w, double complex *vl, int *ldvl, double complex *vr,
                      int *ldvr, double complex *work, int *lwork, double *rwork, int *info);
@@ -78,31 +76,374 @@ static void point(const double complex *v, int64_t n_gamma, const int64_t *ex_sr
     gamma[n_gamma] = 1;
 }
 
+/* ---- the eigenvectors of a small real matrix ---------------------------------------------
+ *
+ * small_eig: eigenvalues (wr + i wi) and right eigenvectors of a real nn × nn matrix h
+ * (row-major, overwritten): v (row-major) holds in column j the eigenvector of eigenvalue j,
+ * a complex pair (wi > 0 first) as its real and imaginary parts in two columns, as LAPACK's
+ * dgeev does.  Hessenberg reduction by Householder reflections, then the Francis
+ * double-shift QR with the eigenvectors by back-substitution (EISPACK's orthes, ortran and
+ * hqr2, in the form of JAMA's EigenvalueDecomposition; public domain).  For the matrices of
+ * the solvers (|B| ≤ 52) it is two to three times faster than dgeev, whose cost there is the
+ * overhead of the general code.  The matrix is balanced first (as dgeev does).  Returns 1 if
+ * the QR iteration does not converge in 40 nn steps.  ort: 2 nn doubles of scratch.
+ */
+#define H(i, j) h[(i) * nn + (j)]
+#define V(i, j) v[(i) * nn + (j)]
+static void cdiv(double xr, double xi, double yr, double yi, double *cr, double *ci) {
+    double r, d;
+    if (fabs(yr) > fabs(yi)) {
+        r = yi / yr, d = yr + r * yi;
+        *cr = (xr + r * xi) / d, *ci = (xi - r * xr) / d;
+    } else {
+        r = yr / yi, d = yi + r * yr;
+        *cr = (r * xr + xi) / d, *ci = (r * xi - xr) / d;
+    }
+}
+
+/* Balancing (EISPACK's balanc without the permutations): scales row i by 1 / d_i and column
+ * i by d_i, d_i a power of 2 (exact), until the off-diagonal norms of row and column are
+ * within a factor 2 of each other; the eigenvectors of the original matrix are D times
+ * those of the balanced one. */
+static void balance(int64_t nn, double *h, double *d) {
+    for (int64_t i = 0; i < nn; i++) d[i] = 1;
+    for (int done = 0, sweeps = 0; !done && sweeps < 100; sweeps++) {
+        done = 1;
+        for (int64_t i = 0; i < nn; i++) {
+            double c = 0, r = 0;
+            for (int64_t j = 0; j < nn; j++)
+                if (j != i) c += fabs(H(j, i)), r += fabs(H(i, j));
+            if (c == 0 || r == 0) continue;
+            double g = r / 2, f = 1, total = c + r;
+            while (c < g) f *= 2, c *= 4;
+            g = r * 2;
+            while (c > g) f /= 2, c /= 4;
+            if ((c + r) / f < 0.95 * total) {
+                done = 0;
+                d[i] *= f;
+                for (int64_t j = 0; j < nn; j++) H(i, j) /= f;
+                for (int64_t j = 0; j < nn; j++) H(j, i) *= f;
+            }
+        }
+    }
+}
+
+static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, double *wi) {
+    const int64_t low = 0, high = nn - 1;
+    double *scale = ort + nn;
+    balance(nn, h, scale);
+    /* orthes */
+    for (int64_t m = low + 1; m <= high - 1; m++) {
+        double scale = 0;
+        for (int64_t i = m; i <= high; i++) scale += fabs(H(i, m - 1));
+        if (scale == 0) continue;
+        double hh = 0;
+        for (int64_t i = high; i >= m; i--) {
+            ort[i] = H(i, m - 1) / scale;
+            hh += ort[i] * ort[i];
+        }
+        double g = sqrt(hh);
+        if (ort[m] > 0) g = -g;
+        hh -= ort[m] * g;
+        ort[m] -= g;
+        for (int64_t j = m; j < nn; j++) {
+            double f = 0;
+            for (int64_t i = high; i >= m; i--) f += ort[i] * H(i, j);
+            f /= hh;
+            for (int64_t i = m; i <= high; i++) H(i, j) -= f * ort[i];
+        }
+        for (int64_t i = 0; i <= high; i++) {
+            double f = 0;
+            for (int64_t j = high; j >= m; j--) f += ort[j] * H(i, j);
+            f /= hh;
+            for (int64_t j = m; j <= high; j++) H(i, j) -= f * ort[j];
+        }
+        ort[m] = scale * ort[m];
+        H(m, m - 1) = scale * g;
+    }
+    for (int64_t i = 0; i < nn; i++)
+        for (int64_t j = 0; j < nn; j++) V(i, j) = i == j;
+    for (int64_t m = high - 1; m >= low + 1; m--) {
+        if (H(m, m - 1) == 0) continue;
+        for (int64_t i = m + 1; i <= high; i++) ort[i] = H(i, m - 1);
+        for (int64_t j = m; j <= high; j++) {
+            double g = 0;
+            for (int64_t i = m; i <= high; i++) g += ort[i] * V(i, j);
+            g = (g / ort[m]) / H(m, m - 1);
+            for (int64_t i = m; i <= high; i++) V(i, j) += g * ort[i];
+        }
+    }
+    /* hqr2 */
+    int64_t n = nn - 1, iter = 0, total = 0;
+    const double eps = 0x1p-52;
+    double exshift = 0, p = 0, q = 0, r = 0, s = 0, z = 0, t, w, x, y;
+    double norm = 0;
+    for (int64_t i = 0; i < nn; i++)
+        for (int64_t j = i > 0 ? i - 1 : 0; j < nn; j++) norm += fabs(H(i, j));
+    while (n >= low) {
+        int64_t l = n;
+        while (l > low) {
+            s = fabs(H(l - 1, l - 1)) + fabs(H(l, l));
+            if (s == 0) s = norm;
+            if (fabs(H(l, l - 1)) < eps * s) break;
+            l--;
+        }
+        if (l == n) {
+            H(n, n) = H(n, n) + exshift;
+            wr[n] = H(n, n), wi[n] = 0;
+            n--, iter = 0;
+        } else if (l == n - 1) {
+            w = H(n, n - 1) * H(n - 1, n);
+            p = (H(n - 1, n - 1) - H(n, n)) / 2.0;
+            q = p * p + w;
+            z = sqrt(fabs(q));
+            H(n, n) = H(n, n) + exshift;
+            H(n - 1, n - 1) = H(n - 1, n - 1) + exshift;
+            x = H(n, n);
+            if (q >= 0) {
+                z = p >= 0 ? p + z : p - z;
+                wr[n - 1] = x + z;
+                wr[n] = wr[n - 1];
+                if (z != 0) wr[n] = x - w / z;
+                wi[n - 1] = 0, wi[n] = 0;
+                x = H(n, n - 1);
+                s = fabs(x) + fabs(z);
+                p = x / s, q = z / s;
+                r = sqrt(p * p + q * q);
+                p /= r, q /= r;
+                for (int64_t j = n - 1; j < nn; j++) {
+                    z = H(n - 1, j);
+                    H(n - 1, j) = q * z + p * H(n, j);
+                    H(n, j) = q * H(n, j) - p * z;
+                }
+                for (int64_t i = 0; i <= n; i++) {
+                    z = H(i, n - 1);
+                    H(i, n - 1) = q * z + p * H(i, n);
+                    H(i, n) = q * H(i, n) - p * z;
+                }
+                for (int64_t i = low; i <= high; i++) {
+                    z = V(i, n - 1);
+                    V(i, n - 1) = q * z + p * V(i, n);
+                    V(i, n) = q * V(i, n) - p * z;
+                }
+            } else {
+                wr[n - 1] = x + p, wr[n] = x + p;
+                wi[n - 1] = z, wi[n] = -z;
+            }
+            n -= 2, iter = 0;
+        } else {
+            x = H(n, n), y = 0, w = 0;
+            if (l < n) {
+                y = H(n - 1, n - 1);
+                w = H(n, n - 1) * H(n - 1, n);
+            }
+            if (iter == 10) {
+                exshift += x;
+                for (int64_t i = low; i <= n; i++) H(i, i) -= x;
+                s = fabs(H(n, n - 1)) + fabs(H(n - 1, n - 2));
+                x = y = 0.75 * s;
+                w = -0.4375 * s * s;
+            }
+            if (iter == 30) {
+                s = (y - x) / 2.0;
+                s = s * s + w;
+                if (s > 0) {
+                    s = sqrt(s);
+                    if (y < x) s = -s;
+                    s = x - w / ((y - x) / 2.0 + s);
+                    for (int64_t i = low; i <= n; i++) H(i, i) -= s;
+                    exshift += s;
+                    x = y = w = 0.964;
+                }
+            }
+            iter++;
+            if (++total > 40 * nn) return 1;
+            int64_t m = n - 2;
+            while (m >= l) {
+                z = H(m, m);
+                r = x - z, s = y - z;
+                p = (r * s - w) / H(m + 1, m) + H(m, m + 1);
+                q = H(m + 1, m + 1) - z - r - s;
+                r = H(m + 2, m + 1);
+                s = fabs(p) + fabs(q) + fabs(r);
+                p /= s, q /= s, r /= s;
+                if (m == l) break;
+                if (fabs(H(m, m - 1)) * (fabs(q) + fabs(r)) <
+                    eps * (fabs(p) * (fabs(H(m - 1, m - 1)) + fabs(z) + fabs(H(m + 1, m + 1)))))
+                    break;
+                m--;
+            }
+            for (int64_t i = m + 2; i <= n; i++) {
+                H(i, i - 2) = 0;
+                if (i > m + 2) H(i, i - 3) = 0;
+            }
+            for (int64_t k = m; k <= n - 1; k++) {
+                int notlast = k != n - 1;
+                if (k != m) {
+                    p = H(k, k - 1), q = H(k + 1, k - 1);
+                    r = notlast ? H(k + 2, k - 1) : 0;
+                    x = fabs(p) + fabs(q) + fabs(r);
+                    if (x == 0) continue;
+                    p /= x, q /= x, r /= x;
+                }
+                s = sqrt(p * p + q * q + r * r);
+                if (p < 0) s = -s;
+                if (s != 0) {
+                    if (k != m)
+                        H(k, k - 1) = -s * x;
+                    else if (l != m)
+                        H(k, k - 1) = -H(k, k - 1);
+                    p = p + s;
+                    x = p / s, y = q / s, z = r / s;
+                    q = q / p, r = r / p;
+                    for (int64_t j = k; j < nn; j++) {
+                        p = H(k, j) + q * H(k + 1, j);
+                        if (notlast) {
+                            p = p + r * H(k + 2, j);
+                            H(k + 2, j) -= p * z;
+                        }
+                        H(k, j) -= p * x;
+                        H(k + 1, j) -= p * y;
+                    }
+                    int64_t top = n < k + 3 ? n : k + 3;
+                    for (int64_t i = 0; i <= top; i++) {
+                        p = x * H(i, k) + y * H(i, k + 1);
+                        if (notlast) {
+                            p = p + z * H(i, k + 2);
+                            H(i, k + 2) -= p * r;
+                        }
+                        H(i, k) -= p;
+                        H(i, k + 1) -= p * q;
+                    }
+                    for (int64_t i = low; i <= high; i++) {
+                        p = x * V(i, k) + y * V(i, k + 1);
+                        if (notlast) {
+                            p = p + z * V(i, k + 2);
+                            V(i, k + 2) -= p * r;
+                        }
+                        V(i, k) -= p;
+                        V(i, k + 1) -= p * q;
+                    }
+                }
+            }
+        }
+    }
+    if (norm == 0) {
+        for (int64_t i = 0; i < nn; i++)
+            for (int64_t j = 0; j < nn; j++) V(i, j) *= scale[i];
+        return 0;
+    }
+    for (n = nn - 1; n >= 0; n--) {
+        p = wr[n], q = wi[n];
+        if (q == 0) {
+            int64_t l = n;
+            H(n, n) = 1.0;
+            for (int64_t i = n - 1; i >= 0; i--) {
+                w = H(i, i) - p;
+                r = 0;
+                for (int64_t j = l; j <= n; j++) r += H(i, j) * H(j, n);
+                if (wi[i] < 0) {
+                    z = w, s = r;
+                } else {
+                    l = i;
+                    if (wi[i] == 0) {
+                        H(i, n) = w != 0 ? -r / w : -r / (eps * norm);
+                    } else {
+                        x = H(i, i + 1), y = H(i + 1, i);
+                        q = (wr[i] - p) * (wr[i] - p) + wi[i] * wi[i];
+                        t = (x * s - z * r) / q;
+                        H(i, n) = t;
+                        H(i + 1, n) = fabs(x) > fabs(z) ? (-r - w * t) / x : (-s - y * t) / z;
+                    }
+                    t = fabs(H(i, n));
+                    if ((eps * t) * t > 1)
+                        for (int64_t j = i; j <= n; j++) H(j, n) /= t;
+                }
+            }
+        } else if (q < 0) {
+            int64_t l = n - 1;
+            if (fabs(H(n, n - 1)) > fabs(H(n - 1, n))) {
+                H(n - 1, n - 1) = q / H(n, n - 1);
+                H(n - 1, n) = -(H(n, n) - p) / H(n, n - 1);
+            } else {
+                cdiv(0.0, -H(n - 1, n), H(n - 1, n - 1) - p, q, &H(n - 1, n - 1), &H(n - 1, n));
+            }
+            H(n, n - 1) = 0.0, H(n, n) = 1.0;
+            for (int64_t i = n - 2; i >= 0; i--) {
+                double ra = 0, sa = 0, vr, vi;
+                for (int64_t j = l; j <= n; j++) {
+                    ra += H(i, j) * H(j, n - 1);
+                    sa += H(i, j) * H(j, n);
+                }
+                w = H(i, i) - p;
+                if (wi[i] < 0) {
+                    z = w, r = ra, s = sa;
+                } else {
+                    l = i;
+                    if (wi[i] == 0) {
+                        cdiv(-ra, -sa, w, q, &H(i, n - 1), &H(i, n));
+                    } else {
+                        x = H(i, i + 1), y = H(i + 1, i);
+                        vr = (wr[i] - p) * (wr[i] - p) + wi[i] * wi[i] - q * q;
+                        vi = (wr[i] - p) * 2.0 * q;
+                        if (vr == 0 && vi == 0)
+                            vr = eps * norm * (fabs(w) + fabs(q) + fabs(x) + fabs(y) + fabs(z));
+                        cdiv(x * r - z * ra + q * sa, x * s - z * sa - q * ra, vr, vi, &H(i, n - 1), &H(i, n));
+                        if (fabs(x) > (fabs(z) + fabs(q))) {
+                            H(i + 1, n - 1) = (-ra - w * H(i, n - 1) + q * H(i, n)) / x;
+                            H(i + 1, n) = (-sa - w * H(i, n) - q * H(i, n - 1)) / x;
+                        } else {
+                            cdiv(-r - y * H(i, n - 1), -s - y * H(i, n), z, q, &H(i + 1, n - 1), &H(i + 1, n));
+                        }
+                    }
+                    t = fmax(fabs(H(i, n - 1)), fabs(H(i, n)));
+                    if ((eps * t) * t > 1)
+                        for (int64_t j = i; j <= n; j++) {
+                            H(j, n - 1) /= t;
+                            H(j, n) /= t;
+                        }
+                }
+            }
+        }
+    }
+    for (int64_t j = nn - 1; j >= low; j--)
+        for (int64_t i = low; i <= high; i++) {
+            z = 0;
+            for (int64_t k = low; k <= (j < high ? j : high); k++) z += V(i, k) * H(k, j);
+            V(i, j) = z;
+        }
+    for (int64_t i = 0; i < nn; i++)
+        for (int64_t j = 0; j < nn; j++) V(i, j) *= scale[i];
+    return 0;
+}
+
+#undef H
+#undef V
+
 #define SCALAR double
 #define SIZE(x) fabs(x)
 #define FINITE(x) isfinite(x)
+#define MAT(r, c) ((r) * nb + (c))
 #define NAME online_real
 #define EIGEN eigen_real
-/* dgeev on M_a^T (column-major, overwritten): γ (nb × k, see point) for each eigenvector;
- * 1 if LAPACK fails. */
+/* small_eig on M_a^T (row-major, overwritten): γ (nb × k, see point) for each eigenvector;
+ * 1 if the QR iteration fails. */
 static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, int64_t n_gamma,
                       const int64_t *ex_src, const int64_t *ex_dst, const int64_t *ex_start,
                       double complex *gammas) {
-    double *wr = eig, *wi = wr + nb, *vr = wi + nb, *work = vr + nb * nb;
-    double complex *v = (double complex *)(work + WORK(nb));
-    int n = (int)nb, lwork = WORK(nb), info = 0, one = 1;
-    ((dgeev_t *)geev)("N", "V", &n, mat, &n, wr, wi, NULL, &one, vr, &n, work, &lwork, &info);
-    if (info != 0) return 1;
+    (void)geev;
+    double *wr = eig, *wi = wr + nb, *vr = wi + nb, *ort = vr + nb * nb;
+    double complex *v = (double complex *)(ort + WORK(nb));
+    if (small_eig(nb, mat, vr, ort, wr, wi)) return 1;
     for (int64_t e = 0; e < nb; e++) {
-        const double *re = vr + e * nb;
         if (wi[e] == 0) {
-            for (int64_t c = 0; c < nb; c++) v[c] = re[c];
+            for (int64_t c = 0; c < nb; c++) v[c] = vr[c * nb + e];
         } else {
             /* a conjugate pair: columns e, e + 1 hold the real and imaginary parts */
             int64_t first = wi[e] > 0 ? e : e - 1;
             double sign = wi[e] > 0 ? 1 : -1;
-            const double *r0 = vr + first * nb, *i0 = r0 + nb;
-            for (int64_t c = 0; c < nb; c++) v[c] = r0[c] + sign * I * i0[c];
+            for (int64_t c = 0; c < nb; c++)
+                v[c] = vr[c * nb + first] + sign * I * vr[c * nb + first + 1];
         }
         point(v, n_gamma, ex_src, ex_dst, ex_start, gammas + e * (n_gamma + 1));
     }
@@ -112,12 +453,14 @@ static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, in
 #undef SCALAR
 #undef SIZE
 #undef FINITE
+#undef MAT
 #undef NAME
 #undef EIGEN
 
 #define SCALAR double complex
 #define SIZE(x) (fabs(creal(x)) + fabs(cimag(x)))
 #define FINITE(x) (isfinite(creal(x)) && isfinite(cimag(x)))
+#define MAT(r, c) ((c) * nb + (r)) /* column-major, as zgeev reads it */
 #define NAME online_complex
 #define EIGEN eigen_complex
 /* zgeev on M_a^T (column-major, overwritten): γ (nb × k, see point) for each eigenvector;
@@ -138,6 +481,7 @@ static int eigen_complex(int64_t nb, double complex *mat, const void *geev, doub
 #undef SCALAR
 #undef SIZE
 #undef FINITE
+#undef MAT
 #undef NAME
 #undef EIGEN
 

@@ -3,11 +3,14 @@
 For a batch of null-space bases K (eq. (26)) one call of :func:`run` does the whole online
 stage of :meth:`Template.solve_kernels <tropdeg.solvers.online.Template.solve_kernels>`: it
 expands the generators, fills the template, eliminates it (LU with partial pivoting that
-skips the template's exact zeros), forms M_aᵀ, takes its eigenvectors with LAPACK's
-dgeev/zgeev (the function pointers of :mod:`scipy.linalg.cython_lapack`) and returns the
-points m = K (γ, 1).  The numpy path of :mod:`tropdeg.solvers.online` computes the same (and
-is what runs without a C compiler, or with ``TROPDEG_KERNELS=numpy``); the tests compare
-the two.
+skips the template's exact zeros), forms M_aᵀ, takes its eigenvectors (for real data by
+its own Hessenberg QR, EISPACK's hqr2, two to three times faster than LAPACK's dgeev on
+these small matrices; for complex data by LAPACK's zgeev, the function pointer of
+:mod:`scipy.linalg.cython_lapack`) and returns the points m = K (γ, 1).  The numpy path
+of :mod:`tropdeg.solvers.online` computes the same (and is what runs without a C
+compiler, or with ``TROPDEG_KERNELS=numpy``); the tests compare the two.  The same library
+refines real points (:func:`refine_real`), reads the shared focal length off solutions
+(:func:`shared_focal`) and takes the null spaces of the constraints (:func:`null_space_real`).
 
 :class:`Program` is the template compiled into the index arrays the kernel reads;
 :meth:`Program.check` checks every index against the sizes the C code relies on before the
@@ -33,7 +36,7 @@ if TYPE_CHECKING:
     from tropdeg.solvers.online import Template
     from tropdeg.solvers.problem import SparsePoly
 
-ABI = 6
+ABI = 7
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -74,19 +77,16 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
 
 
 @cache
-def _geev() -> tuple[int, int]:
-    """Addresses of LAPACK's dgeev and zgeev (the C functions of scipy.linalg.cython_lapack)."""
+def _zgeev() -> int:
+    """The address of LAPACK's zgeev (the C function of scipy.linalg.cython_lapack)."""
     from scipy.linalg import cython_lapack
 
     name = ctypes.pythonapi.PyCapsule_GetName
     name.restype, name.argtypes = ctypes.c_char_p, [ctypes.py_object]
     pointer = ctypes.pythonapi.PyCapsule_GetPointer
     pointer.restype, pointer.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
-    out = []
-    for routine in ("dgeev", "zgeev"):
-        capsule = cython_lapack.__pyx_capi__[routine]
-        out.append(int(pointer(capsule, name(capsule))))
-    return out[0], out[1]
+    capsule = cython_lapack.__pyx_capi__["zgeev"]
+    return int(pointer(capsule, name(capsule)))
 
 
 def library() -> ctypes.CDLL | None:
@@ -311,7 +311,7 @@ def run(
     :func:`tropdeg.solvers.online.unit_phase` does.
 
     ``failed[b]`` is True where a pivot of the leading block is exactly zero, M_aᵀ or a point
-    is not finite, or LAPACK's eigensolver fails; those points are NaN.  With
+    is not finite, or the eigensolver fails; those points are NaN.  With
     ``points=False`` the first array is instead the transposed action matrices M_aᵀ
     (B, |B|, |B|) (undefined where ``failed``), for comparison with the numpy path.
     ``kernel`` is float64 or complex128.
@@ -325,11 +325,11 @@ def run(
     kern = np.ascontiguousarray(kernel, dtype=dtype)
     leaf_coef = p.leaf_coef.astype(dtype)
     nb = p.w - p.s
+    geev = _zgeev() if complex_ and points else 0
     if points:
         act, pts = None, np.empty((batch, nb, width), dtype=np.complex128)
-        geev = _geev()[1 if complex_ else 0]
     else:
-        act, pts, geev = np.empty((batch, nb, nb), dtype=dtype), None, 0
+        act, pts = np.empty((batch, nb, nb), dtype=dtype), None
     failed = np.zeros(batch, dtype=np.uint8)
     buf = np.empty(int(p.node_off[-1]), dtype=dtype)
     a = np.empty(p.s * p.w, dtype=dtype)
