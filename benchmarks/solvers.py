@@ -4,6 +4,9 @@ Usage::
 
     python benchmarks/solvers.py [--scenes 10000] [--batch 1000] [--calls 200] [--seed 1]
         [--only fEl,fEf]
+    TROPDEG_KERNELS=numpy python benchmarks/solvers.py ...   # the numpy path, for comparison
+
+``--scenes 0`` times the solvers only.
 
 Everything runs on one core: the BLAS thread pool is limited to one thread (threadpoolctl,
 else OPENBLAS_NUM_THREADS=1 set before numpy loads).
@@ -159,7 +162,9 @@ def poselib_peer(n_scenes: int, seed: int) -> float | None:
     err_pl, err_ours = [], []
     for b in range(n):
         fs = np.array([ip.camera1.focal() for ip in theirs[b]])
-        err_pl.append(np.log10(np.min(np.abs(fs - scenes.f[b])) / scenes.f[b]) if fs.size else 0)
+        err_pl.append(
+            np.log10(np.min(np.abs(fs - scenes.f[b])) / scenes.f[b] + 1e-300) if fs.size else 0
+        )
         sol = ours[b]
         f = sol.f[sol.real] if sol.f is not None else np.zeros(0)
         err_ours.append(
@@ -195,10 +200,13 @@ def main(argv: list[str] | None = None) -> int:
     names = [s.name for s in BUILTIN if template_path(s.name).exists()]
     if args.only:
         names = [n for n in names if n in args.only.split(",")]
+    from tropdeg.solvers import native
+
+    print(f"online stage: {native.status()}")
     times = speed(names, args.batch, args.calls, args.seed)
-    if "fEl" in names:
+    if "fEl" in names and args.scenes > 0:
         accuracy(args.scenes, args.seed)
-    pl = poselib_peer(args.scenes, args.seed)
+    pl = poselib_peer(args.scenes, args.seed) if args.scenes > 0 else None
     print("\ntargets (ratios < 1 meet them; refine 0 is the raw solver, 2 the default)")
     if "fEl" in times:
         for refine in (0, 2):
