@@ -1,7 +1,7 @@
 /* The body of the online kernel for one scalar type; included by _online.c once for double
  * and once for double complex.  Needs SCALAR (the type), SIZE (a pivot size: |x| or
- * |Re x| + |Im x|), FINITE, EIGEN (the eigenvector step for that type) and NAME (the
- * function). */
+ * |Re x| + |Im x|), FINITE, MAT(r, c) (the index of entry r, c of M_a^T, whose layout EIGEN
+ * reads), EIGEN (the eigenvector step for that type) and NAME (the function). */
 
 CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
          /* the generators as tries (see _online.c): node q has a polynomial of degree
@@ -118,18 +118,18 @@ CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
             SCALAR inv = 1 / r[i];
             for (int64_t c = 0; c < nb; c++) zi[c] *= inv;
         }
-        /* 6. M_a^T, column-major (as LAPACK reads it): the unit rows of the monomials that
-         * stay in B, the normal forms of the others */
+        /* 6. M_a^T (entry r, c at MAT(r, c)): the unit rows of the monomials that stay in B,
+         * the normal forms of the others */
         for (int64_t i = 0; i < nb * nb; i++) mat[i] = 0;
-        for (int64_t t = 0; t < n_one; t++) mat[act_one_col[t] * nb + act_one_row[t]] = 1;
+        for (int64_t t = 0; t < n_one; t++) mat[MAT(act_one_row[t], act_one_col[t])] = 1;
         for (int64_t t = 0; t < n_red; t++) {
             const SCALAR *src = z + act_red[t] * nb;
-            for (int64_t c = 0; c < nb; c++) mat[c * nb + act_row[t]] = -src[c];
+            for (int64_t c = 0; c < nb; c++) mat[MAT(act_row[t], c)] = -src[c];
         }
         if (act) {
             SCALAR *out = act + b * nb * nb;
             for (int64_t r = 0; r < nb; r++)
-                for (int64_t c = 0; c < nb; c++) out[r * nb + c] = mat[c * nb + r];
+                for (int64_t c = 0; c < nb; c++) out[r * nb + c] = mat[MAT(r, c)];
         }
         int finite = 1;
         for (int64_t i = 0; i < nb * nb; i++) finite &= FINITE(mat[i]);
