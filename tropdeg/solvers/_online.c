@@ -450,12 +450,6 @@ static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, in
     return 0;
 }
 #include "_online_body.h"
-#undef SCALAR
-#undef SIZE
-#undef FINITE
-#undef MAT
-#undef NAME
-#undef EIGEN
 
 #define SCALAR double complex
 #define SIZE(x) (fabs(creal(x)) + fabs(cimag(x)))
@@ -478,12 +472,6 @@ static int eigen_complex(int64_t nb, double complex *mat, const void *geev, doub
     return 0;
 }
 #include "_online_body.h"
-#undef SCALAR
-#undef SIZE
-#undef FINITE
-#undef MAT
-#undef NAME
-#undef EIGEN
 
 /* ---- Gauss-Newton refinement of real points (tropdeg/solvers/online.py: refine) --------- */
 

@@ -1,7 +1,8 @@
 /* The body of the online kernel for one scalar type; included by _online.c once for double
  * and once for double complex.  Needs SCALAR (the type), SIZE (a pivot size: |x| or
  * |Re x| + |Im x|), FINITE, MAT(r, c) (the index of entry r, c of M_a^T, whose layout EIGEN
- * reads), EIGEN (the eigenvector step for that type) and NAME (the function). */
+ * reads), EIGEN (the eigenvector step for that type) and NAME (the function); it undefines
+ * them at its end. */
 
 CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
          /* the generators as tries (see _online.c): node q has a polynomial of degree
@@ -164,3 +165,10 @@ CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
     }
     return 0;
 }
+
+#undef SCALAR
+#undef SIZE
+#undef FINITE
+#undef MAT
+#undef NAME
+#undef EIGEN
