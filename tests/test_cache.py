@@ -162,7 +162,9 @@ def _set_shape(meta, name, shape):
         (lambda m: m["arrays"].pop(), lambda b: b[:-3], "normal_index"),
         (lambda m: None, lambda b: b[:-1] + b"\x05", "normals of a level"),  # not in the table
         (lambda m: None, lambda b: b[:-1] + b"\xff", "normals of a level"),  # a facet without
-        (lambda m: None, lambda b: b[:12] + b"\x09" + b[13:], "out of range"),  # a cone's ray
+        (lambda m: None, lambda b: b[:12] + b"\x09" + b[13:], "do not match"),  # a cone's ray
+        (lambda m: None, lambda b: b[:15] + b"\x07" + b[16:], "do not match"),  # a basis ray
+        (lambda m: None, lambda b: b[:18] + b"\x01" + b[19:], "do not match"),  # a facet
         (lambda m: m.update(convention="sideways"), lambda b: b, "sideways"),
     ],
 )

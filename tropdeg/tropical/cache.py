@@ -149,6 +149,11 @@ def encode_payload(fan: Fan, stabilizer: IntMatrix | None = None) -> bytes:
     return canonical_json(meta) + b"\n" + b"".join(blobs)
 
 
+def _within(a: np.ndarray, low: int, high: int) -> bool:
+    """Whether every entry of ``a`` lies in low .. high − 1 (an index, or the padding −1)."""
+    return not a.size or (int(a.min()) >= low and int(a.max()) < high)
+
+
 def decode_payload(
     payload: bytes, convention: Convention | None = None
 ) -> tuple[Fan, IntMatrix | None]:
@@ -178,15 +183,20 @@ def decode_payload(
     target = stored if convention is None else convention
     negate = target is not stored
     n = meta["ambient_dim"]
+    n_rays = len(arrays["rays"])
     levels: list[LevelArrays] = []
     while f"{len(levels)}.rays" in arrays:
         j = len(levels)
         rays, basis, facets, table, index = (arrays[f"{j}.{name}"] for name in LEVEL_ARRAYS)
+        below = len(levels[-1]) if levels else 0
         if not (
             rays.ndim == basis.ndim == facets.ndim == table.ndim == 2
             and basis.shape == (len(rays), j)
             and len(facets) == len(rays)
             and table.shape[1] == n
+            and _within(rays, -1, n_rays)
+            and _within(basis, 0, n_rays)
+            and _within(facets, -1, below)
         ):
             raise ValueError(f"the arrays of level {j} of the face lattice do not match")
         # widened first: -(-2^7) does not fit in int8
