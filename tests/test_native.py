@@ -257,6 +257,15 @@ def test_relint_matches_exact_integers():
             *(lib, faces[:1], table, index, facets, a[:1], wall, zc[:1] * 0, xi, s[:1], wall)
         )
     assert refused.value.code == native.TIE
+    # small entries: the int64 route (small=True) and the 128-bit route agree
+    little = [x // 2**40 for x in (zs, wp)]
+    both = [
+        native.relint(
+            lib, faces, table, index, facets, a, little[0], zc, xi % 64, s, little[1], small
+        )
+        for small in (True, False)
+    ]
+    assert np.array_equal(both[0], both[1]) and 0 < both[0].sum() < k
     outside = np.where(facets >= 0, len(table), -1)  # rows that are not in the table
     with pytest.raises(native.KernelError) as refused:
         native.relint(lib, faces, table, outside, facets, a, zs, zc, xi, s, wp)

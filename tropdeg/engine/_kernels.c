@@ -26,7 +26,7 @@ typedef __int128 i128;
 #define LIMIT ((int64_t)1 << 62)
 
 /* The version of the calling convention below; tropdeg/engine/native.py refuses any other. */
-#define ABI 10
+#define ABI 11
 int tropdeg_kernels_abi(void) { return ABI; }
 
 static int fits(i128 x) { return x < (i128)LIMIT && x > -(i128)LIMIT; }
@@ -227,28 +227,43 @@ int rank_one(int64_t k, int64_t cols, int64_t width, const int64_t *idx, const i
  * out[i] = 1 if h . w > 0 for the normal h = table[index[faces[i], p]] of every facet p < f of
  * the face (facets[faces[i], p] >= 0), else 0; a zero on a facet returns TIE (a point on a
  * wall: the translate is not generic).  zs, wp: row i at zs + i*z_item, wp + i*w_item; table
- * (k_table, n), index and facets (faces, f) contiguous.  Everything is formed in 128 bits; the
- * caller guarantees n * max|normal| * (max|a| * max|zs + zc*xi| + max|s| * max|wp|) < 2^126. */
+ * (k_table, n), index and facets (faces, f) contiguous.  The caller guarantees
+ * n * max|normal| * (max|a| * max|zs + zc*xi| + max|s| * max|wp|) < 2^126, and everything is
+ * formed in 128 bits; with small != 0 it guarantees that bound below 2^62, and int64 is
+ * exact. */
 int relint(int64_t k, int64_t n, int64_t f, const int64_t *faces, const int64_t *table,
            int64_t k_table, const int64_t *index, const int64_t *facets, const int64_t *a,
            const int64_t *zs, int64_t z_item, const int64_t *zc, const int64_t *xi,
-           const int64_t *s, const int64_t *wp, int64_t w_item, int64_t *out) {
+           const int64_t *s, const int64_t *wp, int64_t w_item, int64_t small, int64_t *out) {
     i128 w[n > 0 ? n : 1];
+    int64_t w64[n > 0 ? n : 1];
     for (int64_t i = 0; i < k; i++) {
         const int64_t *z = zs + i * z_item, *d = wp + i * w_item;
-        for (int64_t x = 0; x < n; x++)
-            w[x] = (i128)a[i] * ((i128)z[x] + (i128)zc[i] * xi[x]) + (i128)s[i] * d[x];
+        if (small) {
+            for (int64_t x = 0; x < n; x++) w64[x] = a[i] * (z[x] + zc[i] * xi[x]) + s[i] * d[x];
+        } else {
+            for (int64_t x = 0; x < n; x++)
+                w[x] = (i128)a[i] * ((i128)z[x] + (i128)zc[i] * xi[x]) + (i128)s[i] * d[x];
+        }
         const int64_t *fa = facets + faces[i] * f, *ix = index + faces[i] * f;
         int64_t inside = 1;
         for (int64_t p = 0; p < f; p++) {
             if (fa[p] < 0) continue;
             if (ix[p] < 0 || ix[p] >= k_table) return INVALID;
             const int64_t *h = table + ix[p] * n;
-            i128 hw = 0;
-            for (int64_t x = 0; x < n; x++)
-                if (h[x]) hw += (i128)h[x] * w[x];
-            if (hw == 0) return TIE;
-            if (hw < 0) inside = 0;
+            int sign;
+            if (small) {
+                int64_t hw = 0;
+                for (int64_t x = 0; x < n; x++) hw += h[x] * w64[x];
+                sign = (hw > 0) - (hw < 0);
+            } else {
+                i128 hw = 0;
+                for (int64_t x = 0; x < n; x++)
+                    if (h[x]) hw += (i128)h[x] * w[x];
+                sign = (hw > 0) - (hw < 0);
+            }
+            if (sign == 0) return TIE;
+            if (sign < 0) inside = 0;
         }
         out[i] = inside;
     }

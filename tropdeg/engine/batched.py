@@ -587,13 +587,15 @@ class Engine:
         """Whether w = a·z + s_j·w_p (a positive multiple of w(v')) lies in relint G.
 
         z = c·w(v) for the points ``points[idx]``; ``b_dir`` bounds |a| and |w_p|, and the
-        points' bounds |s_j|.  In 128 bits in C (:func:`native.relint`) when the bound allows,
-        else in int64 or Python integers in numpy.
+        points' bounds |s_j|.  In C (:func:`native.relint`: in int64 when every h·w is bounded
+        below 2^62, else in 128 bits) when the bound allows, else in int64 or Python integers
+        in numpy.
         """
         lib = native.library()
         b_z = points.bound + points.scale_bound * _bound(self.xi_w)
         b_big = max(points.bound, b_z)
-        if lib is not None and 2 * self.n * lvl.normals_bound * b_dir * b_big < 2**126:
+        bound = 2 * self.n * lvl.normals_bound * b_dir * b_big  # of every h·w
+        if lib is not None and bound < 2**126:
             zs = points.state[idx, 0][:, self.w_rows]
             # rows (i, 0) hold c·(w_i − ξ_(i,0)), or the n rows below hold c·w
             wide = self.width > self.rows
@@ -601,7 +603,7 @@ class Engine:
             try:
                 return native.relint(
                     *(lib, faces, lvl.normal_table, lvl.normal_index, lvl.facets, a, zs, zc),
-                    *(self.xi_w, s_j, w_p),
+                    *(self.xi_w, s_j, w_p, bound < LIMIT),
                 )
             except native.KernelError as exc:
                 if exc.code == native.TIE:

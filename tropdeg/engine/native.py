@@ -27,7 +27,7 @@ from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
 OK, TIE, REMAINDER, OVERFLOW, INVALID = 0, 1, 2, 3, 4
-ABI = 10
+ABI = 11
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -42,8 +42,9 @@ _SIGNATURES = {
     "enter_walks": [*[_I64] * 5, *[_PTR] * 4, _I64, _I64, *[_PTR] * 3, _I64, _I64, _PTR, _PTR],
     # k, cols, width; idx, a, M; m_item, m_col; u, u_item; v, v_item; then the tail
     "rank_one": [*[_I64] * 3, *[_PTR] * 3, _I64, _I64, _PTR, _I64, _PTR, _I64, *_RANK_ONE_TAIL],
-    # k, n, f; faces, table, k_table, index, facets, a; zs, z_item; zc, xi, s; wp, w_item; out
-    "relint": [*[_I64] * 3, _PTR, _PTR, _I64, *[_PTR] * 4, _I64, *[_PTR] * 4, _I64, _PTR],
+    # k, n, f; faces, table, k_table, index, facets, a; zs, z_item; zc, xi, s; wp, w_item;
+    # small; out
+    "relint": [*[_I64] * 3, _PTR, _PTR, _I64, *[_PTR] * 4, _I64, *[_PTR] * 4, _I64, _I64, _PTR],
     # k, m, shift, faces, ties, which, keys
     "tie_keys": [*[_I64] * 3, *[_PTR] * 4],
     # n, words, keys, table, cap, fresh, count
@@ -281,13 +282,15 @@ def relint(
     xi: np.ndarray,
     s: np.ndarray,
     wp: np.ndarray,
+    small: bool = False,
 ) -> np.ndarray:
     """Whether w = a·(zs + zc·ξ) + s·wp lies strictly inside every facet of its face (bool, k).
 
     The inward normals of one level are ``table`` (k_table, n) and the row ``index`` (faces, f)
     of each facet's normal; ``facets`` (faces, f) is −1 padded.  The items' ``faces``, ``a``,
     ``zc``, ``s`` (k,) and ``zs``, ``wp`` (k, n).  A zero on a facet: TIE; a row outside the
-    table: INVALID.  The caller bounds every h·w below 2^126.
+    table: INVALID.  The caller bounds n·max|h|·(|a|·|zs + zc·ξ| + |s|·|wp|) below 2^126, and
+    with ``small`` below 2^62 (int64 arithmetic is then exact).
     """
     faces, a, zc, s, xi = (_int64(x) for x in (faces, a, zc, s, xi))
     table, index, facets, zs, wp = (_int64(x) for x in (table, index, facets, zs, wp))
@@ -304,7 +307,7 @@ def relint(
                 *(k, n, f, faces.ctypes.data, table.ctypes.data, len(table)),
                 *(index.ctypes.data, facets.ctypes.data, a.ctypes.data, zs.ctypes.data, z_item),
                 *(zc.ctypes.data, xi.ctypes.data, s.ctypes.data, wp.ctypes.data, w_item),
-                out.ctypes.data,
+                *(int(small), out.ctypes.data),
             )
         )
     return out.astype(bool)
