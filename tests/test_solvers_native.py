@@ -103,8 +103,12 @@ def test_a_corrupted_program_is_refused_before_the_call() -> None:
         with pytest.raises(InternalError, match="outside"):
             bad.check(width)
     program.check(width)
-    with pytest.raises(InternalError, match="null-space columns"):
-        native.run(native.library(), program, np.zeros((1, width, program.k + 1)))
+    for shape in ((1, width, program.k + 1), (1, 2, program.k), (width, program.k)):
+        with pytest.raises(InternalError, match="null-space bases"):
+            native.run(native.library(), program, np.zeros(shape))
+    # the public entry point too: a kernel of the wrong width never reaches the C code
+    with pytest.raises(InternalError, match="null-space bases"):
+        tpl.solve_kernels(np.zeros((2, 2, program.k)))
 
 
 def test_numpy_can_be_chosen(monkeypatch) -> None:
@@ -142,3 +146,88 @@ def test_shared_focal_equals_the_numpy_path(monkeypatch) -> None:
         assert np.array_equal(np.isnan(got), np.isnan(want))
         scale = np.maximum(np.abs(want), 1.0)
         assert np.nanmax(np.abs(got - want) / scale) < 1e-12
+
+
+def test_refinement_equals_the_numpy_path() -> None:
+    """refine_real and online.refine take the same Gauss–Newton steps (the C one may stop a
+    point one step early, below rounding)."""
+    from tropdeg.solvers.online import refine
+
+    solver = builtin_solver("fEl")
+    tpl = solver.template
+    kernel = _kernels("fEl", 9, 30, False)
+    m, failed = tpl.solve_kernels(kernel)
+    near = (np.abs(m.imag).max(axis=-1) <= 1e-4) & ~failed[:, None]
+    which, s_idx = np.nonzero(near)
+    start = m[which, s_idx].real
+    got = native.refine_real(native.library(), tpl._refine_program, kernel, which, start, 2)
+    want = refine(tpl.evaluator, kernel[which], start[:, None, :], 2)[:, 0, :]
+    unit = got / np.linalg.norm(got, axis=-1, keepdims=True)
+    ref = want / np.linalg.norm(want, axis=-1, keepdims=True)
+    gap = np.minimum(np.linalg.norm(unit - ref, axis=-1), np.linalg.norm(unit + ref, axis=-1))
+    assert len(which) > 100 and gap.max() < 1e-9
+    # a point that does not get better is returned as it was: here, NaN in the start
+    bad = start.copy()
+    bad[0, 0] = np.nan
+    out = native.refine_real(native.library(), tpl._refine_program, kernel, which, bad, 2)
+    assert np.isnan(out[0, 0]) and np.array_equal(out[1:], got[1:])
+
+
+def test_null_spaces_equal_the_svd() -> None:
+    """The pivoted QR gives an orthonormal basis of the SVD's null space, and the same rank
+    verdicts on full-rank and on repeated-pair constraints."""
+    solver = builtin_solver("fEl")
+    pairs = np.random.default_rng(2).uniform(-1, 1, size=(50, 7, 2, 2))
+    c = cam.constraint_matrix(solver.problem, pairs)
+    c[1, 3] = c[1, 2]  # a repeated pair: rank 6
+    c[2, 4] = 0.5 * c[2, 0] - 2.0 * c[2, 1]  # a dependent one
+    kern, deficient = native.null_space_real(native.library(), c, 1e-12)
+    _, sv, vh = np.linalg.svd(c)
+    assert deficient.tolist() == (sv[:, -1] <= 1e-12 * sv[:, 0]).tolist()
+    assert deficient[1] and deficient[2] and not deficient[[0, *range(3, 50)]].any()
+    ok = ~deficient
+    eye = np.eye(kern.shape[2])
+    assert np.abs(np.swapaxes(kern, 1, 2) @ kern - eye).max() < 1e-14
+    assert np.abs(c[ok] @ kern[ok]).max() < 1e-13
+    svd_kernel = np.swapaxes(vh[:, 7:, :], 1, 2)[ok]
+    projected = svd_kernel @ (np.swapaxes(svd_kernel, 1, 2) @ kern[ok])
+    assert np.abs(projected - kern[ok]).max() < 1e-13
+
+
+def test_degenerate_action_matrices_fall_back_or_fail_cleanly() -> None:
+    """Non-finite template coefficients give failed instances with NaN points, never finite
+    garbage."""
+    tpl = builtin_solver("fEf").template
+    kernel = _kernels("fEf", 3, 4, False)
+    kernel[1] *= 1e200  # coefficients of degree 5 overflow to inf
+    kernel[2, 0, 0] = np.inf
+    m, failed = native.run(native.library(), tpl._program, kernel)
+    assert failed.tolist() == [False, True, True, False]
+    assert np.isnan(m[failed]).all() and np.isfinite(m[~failed]).all()
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 15, 23, 52])
+def test_the_eigensolver_on_hard_matrices(n: int) -> None:
+    """The kernel's Hessenberg QR: A v = λ v to rounding, the eigenvalues of numpy, on random,
+    badly scaled, triangular, nilpotent, permutation and zero matrices."""
+    rng = np.random.default_rng(n)
+    scale = np.diag(10.0 ** rng.uniform(-8, 8, n))
+    cases = [
+        rng.standard_normal((n, n)),
+        scale @ rng.standard_normal((n, n)) @ np.linalg.inv(scale),
+        np.triu(rng.standard_normal((n, n))),
+        np.eye(n, k=1),
+        np.eye(n)[rng.permutation(n)],
+        np.zeros((n, n)),
+        np.diag(np.repeat(rng.standard_normal((n + 1) // 2), 2)[:n]),
+    ]
+    for a in cases:
+        out = native.eig_real(native.library(), a)
+        assert out is not None
+        w, v = out
+        norm = max(np.abs(a).max(), 1e-300)
+        res = np.abs(a @ v - v * w).max(axis=0) / (norm * np.abs(v).max(axis=0))
+        assert res.max() < 1e-10
+        # the same eigenvalues as numpy's (each near one of the other's, both ways)
+        dist = np.abs(w[:, None] - np.linalg.eigvals(a)[None, :])
+        assert dist.min(axis=1).max() < 1e-6 * norm and dist.min(axis=0).max() < 1e-6 * norm

@@ -15,8 +15,8 @@
  *      getrf), skipping the exact zeros of the sparse template;
  *   5. back-substitutes the last |R| rows of Z = [A_E A_R]^-1 A_B only;
  *   6. writes the transposed action matrix M_a^T (|B| × |B|);
- *   7. takes its eigenvectors (small_eig below for real data, LAPACK's zgeev from scipy for
- *      complex data) and the points m.
+ *   7. takes its eigenvectors (small_eig below for real data, with LAPACK's dgeev where it
+ *      fails; LAPACK's zgeev for complex data; both from scipy) and the points m.
  * Below: refine_real takes Gauss-Newton steps from real points, shared_focal reads f² off
  * the solutions of the shared-focal model G, and null_space_real gives the null spaces of
  * the constraint matrices.
@@ -30,23 +30,28 @@
 #include <complex.h>
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 #include <stdint.h>
 
-/* On x86-64 Linux with GCC, the hot functions are built twice, for AVX2 and FMA and for the
+/* On x86-64 with glibc and GCC, the hot functions are built twice, for AVX2 and FMA and for the
  * baseline, and the loader picks the one the CPU runs (an ifunc): the same source, about a
  * fifth faster on the template's row updates. */
-#if defined(__x86_64__) && defined(__linux__) && defined(__GNUC__) && !defined(__clang__)
+#include <stdlib.h> /* defines __GLIBC__ where there is glibc (ifuncs) */
+#if defined(__x86_64__) && defined(__GLIBC__) && defined(__GNUC__) && !defined(__clang__)
 #define CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define CLONES
 #endif
 
 /* The version of the calling convention below; tropdeg/solvers/native.py refuses any other. */
-#define ABI 7
+#define ABI 8
 int tropdeg_online_abi(void) { return ABI; }
 
-/* LAPACK's zgeev with the C signature of scipy.linalg.cython_lapack (whose function pointer
- * tropdeg/solvers/native.py passes in). */
+/* LAPACK's dgeev and zgeev with the C signatures of scipy.linalg.cython_lapack (whose function
+ * pointers tropdeg/solvers/native.py passes in). */
+typedef void dgeev_t(char *jobvl, char *jobvr, int *n, double *a, int *lda, double *wr,
+                     double *wi, double *vl, int *ldvl, double *vr, int *ldvr, double *work,
+                     int *lwork, int *info);
 typedef void zgeev_t(char *jobvl, char *jobvr, int *n, double complex *a, int *lda,
                      double complex *w, double complex *vl, int *ldvl, double complex *vr,
                      int *ldvr, double complex *work, int *lwork, double *rwork, int *info);
@@ -55,7 +60,7 @@ typedef void zgeev_t(char *jobvl, char *jobvr, int *n, double complex *a, int *l
  * space and the nb × k values of γ included). */
 #define WORK(nb) (64 * (nb))
 int64_t online_eig_scratch(int64_t nb, int64_t k) {
-    return 6 * nb + 2 * nb * nb + 2 * WORK(nb) + 2 * nb * k;
+    return 6 * nb + 3 * nb * nb + 2 * WORK(nb) + 2 * nb * k;
 }
 
 /* From an eigenvector v (nb) of M_a^T: γ_l = Σ conj(v_b) v_{γ_l b} / Σ |v_b|² over the pairs
@@ -134,12 +139,12 @@ static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, 
     balance(nn, h, scale);
     /* orthes */
     for (int64_t m = low + 1; m <= high - 1; m++) {
-        double scale = 0;
-        for (int64_t i = m; i <= high; i++) scale += fabs(H(i, m - 1));
-        if (scale == 0) continue;
+        double colsum = 0;
+        for (int64_t i = m; i <= high; i++) colsum += fabs(H(i, m - 1));
+        if (colsum == 0) continue;
         double hh = 0;
         for (int64_t i = high; i >= m; i--) {
-            ort[i] = H(i, m - 1) / scale;
+            ort[i] = H(i, m - 1) / colsum;
             hh += ort[i] * ort[i];
         }
         double g = sqrt(hh);
@@ -158,8 +163,8 @@ static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, 
             f /= hh;
             for (int64_t j = m; j <= high; j++) H(i, j) -= f * ort[j];
         }
-        ort[m] = scale * ort[m];
-        H(m, m - 1) = scale * g;
+        ort[m] = colsum * ort[m];
+        H(m, m - 1) = colsum * g;
     }
     for (int64_t i = 0; i < nn; i++)
         for (int64_t j = 0; j < nn; j++) V(i, j) = i == j;
@@ -185,7 +190,7 @@ static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, 
         while (l > low) {
             s = fabs(H(l - 1, l - 1)) + fabs(H(l, l));
             if (s == 0) s = norm;
-            if (fabs(H(l, l - 1)) < eps * s) break;
+            if (fabs(H(l, l - 1)) <= eps * s) break; /* <=: a zero matrix deflates too */
             l--;
         }
         if (l == n) {
@@ -426,21 +431,47 @@ static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, 
 #define MAT(r, c) ((r) * nb + (c))
 #define NAME online_real
 #define EIGEN eigen_real
-/* small_eig on M_a^T (row-major, overwritten): γ (nb × k, see point) for each eigenvector;
- * 1 if the QR iteration fails. */
+/* small_eig for one matrix, exported for the tests: h (n × n row-major, overwritten), v
+ * (n × n), wr, wi (n), scratch (2 n).  Returns small_eig's status. */
+int eig_real(int64_t n, double *h, double *v, double *wr, double *wi, double *scratch) {
+    return small_eig(n, h, v, scratch, wr, wi);
+}
+
+static int all_finite(int64_t n, const double *x) {
+    for (int64_t i = 0; i < n; i++)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+/* small_eig on M_a^T (row-major, overwritten): γ (nb × k, see point) for each eigenvector.
+ * Where it does not converge or gives a value that is not finite, LAPACK's dgeev (geev)
+ * takes over; 1 if that fails too. */
 static int eigen_real(int64_t nb, double *mat, const void *geev, double *eig, int64_t n_gamma,
                       const int64_t *ex_src, const int64_t *ex_dst, const int64_t *ex_start,
                       double complex *gammas) {
-    (void)geev;
     double *wr = eig, *wi = wr + nb, *vr = wi + nb, *ort = vr + nb * nb;
     double complex *v = (double complex *)(ort + WORK(nb));
-    if (small_eig(nb, mat, vr, ort, wr, wi)) return 1;
+    double *saved = (double *)(v + nb), *lapack_vr = saved + nb * nb;
+    memcpy(saved, mat, sizeof(double) * nb * nb);
+    if (small_eig(nb, mat, vr, ort, wr, wi) || !all_finite(nb, wr) || !all_finite(nb, wi) ||
+        !all_finite(nb * nb, vr)) {
+        int n = (int)nb, lwork = WORK(nb), info = 0, one = 1;
+        for (int64_t r = 0; r < nb; r++)
+            for (int64_t c = 0; c < nb; c++) mat[c * nb + r] = saved[r * nb + c];
+        ((dgeev_t *)geev)("N", "V", &n, mat, &n, wr, wi, NULL, &one, lapack_vr, &n, ort, &lwork,
+                          &info);
+        if (info != 0) return 1;
+        for (int64_t r = 0; r < nb; r++)
+            for (int64_t c = 0; c < nb; c++) vr[r * nb + c] = lapack_vr[c * nb + r];
+        if (!all_finite(nb, wr) || !all_finite(nb, wi) || !all_finite(nb * nb, vr)) return 1;
+    }
     for (int64_t e = 0; e < nb; e++) {
         if (wi[e] == 0) {
             for (int64_t c = 0; c < nb; c++) v[c] = vr[c * nb + e];
         } else {
             /* a conjugate pair: columns e, e + 1 hold the real and imaginary parts */
             int64_t first = wi[e] > 0 ? e : e - 1;
+            if (first < 0 || first + 1 >= nb) return 1;
             double sign = wi[e] > 0 ? 1 : -1;
             for (int64_t c = 0; c < nb; c++)
                 v[c] = vr[c * nb + first] + sign * I * vr[c * nb + first + 1];
@@ -528,7 +559,8 @@ static double max_abs(int64_t n, const double *x) {
     double out = 0;
     for (int64_t i = 0; i < n; i++) {
         double a = fabs(x[i]);
-        if (!(a <= out)) out = a; /* NaN propagates */
+        if (isnan(a)) return a; /* NaN propagates */
+        if (a > out) out = a;
     }
     return out;
 }

@@ -75,7 +75,7 @@ CLONES int NAME(int64_t batch, int64_t width, int64_t k, const SCALAR *kernel,
                 double v = SIZE(rows[i][col]);
                 if (v > size) size = v, best = i;
             }
-            if (best < 0) {
+            if (best < 0 || !FINITE(rows[best][col])) { /* no pivot, or an overflow */
                 bad = 1;
                 break;
             }

@@ -13,8 +13,12 @@ refines real points (:func:`refine_real`), reads the shared focal length off sol
 (:func:`shared_focal`) and takes the null spaces of the constraints (:func:`null_space_real`).
 
 :class:`Program` is the template compiled into the index arrays the kernel reads;
-:meth:`Program.check` checks every index against the sizes the C code relies on before the
-call (a broken template is an :class:`~tropdeg.errors.InternalError`, never a wild write).
+:meth:`Program.check` checks every index against the sizes the C code relies on, once, when
+:attr:`Template._program <tropdeg.solvers.online.Template._program>` compiles it, and
+:func:`run` checks the kernels' shape against the program on every call (a broken program
+is an :class:`~tropdeg.errors.InternalError`, never a wild write; a malformed template file
+is refused earlier, with a :class:`~tropdeg.errors.SolverError`, by
+:meth:`Template.from_json <tropdeg.solvers.online.Template.from_json>`).
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ if TYPE_CHECKING:
     from tropdeg.solvers.online import Template
     from tropdeg.solvers.problem import SparsePoly
 
-ABI = 7
+ABI = 8
 
 _I64 = ctypes.c_int64
 _PTR = ctypes.c_void_p
@@ -62,6 +66,7 @@ _SIGNATURES = {
     "refine_real": _REFINE_ARGS,
     "shared_focal": [_I64, _PTR, _PTR],
     "null_space_real": [_I64, _I64, _I64, _PTR, ctypes.c_double, _PTR, _PTR, _PTR],
+    "eig_real": [_I64, *[_PTR] * 5],
 }
 
 
@@ -76,17 +81,24 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     return lib, why
 
 
+_CAPSULE_NAME = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(
+    ("PyCapsule_GetName", ctypes.pythonapi)
+)
+_CAPSULE_POINTER = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+    ("PyCapsule_GetPointer", ctypes.pythonapi)
+)
+
+
 @cache
-def _zgeev() -> int:
-    """The address of LAPACK's zgeev (the C function of scipy.linalg.cython_lapack)."""
+def _lapack() -> tuple[int, int]:
+    """Addresses of LAPACK's dgeev and zgeev (the C functions of scipy.linalg.cython_lapack)."""
     from scipy.linalg import cython_lapack
 
-    name = ctypes.pythonapi.PyCapsule_GetName
-    name.restype, name.argtypes = ctypes.c_char_p, [ctypes.py_object]
-    pointer = ctypes.pythonapi.PyCapsule_GetPointer
-    pointer.restype, pointer.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
-    capsule = cython_lapack.__pyx_capi__["zgeev"]
-    return int(pointer(capsule, name(capsule)))
+    out = []
+    for routine in ("dgeev", "zgeev"):
+        capsule = cython_lapack.__pyx_capi__[routine]
+        out.append(int(_CAPSULE_POINTER(capsule, _CAPSULE_NAME(capsule))))
+    return out[0], out[1]
 
 
 def library() -> ctypes.CDLL | None:
@@ -155,6 +167,7 @@ class Program:
     """A template compiled for the kernel (see the comment at the top of ``_online.c``)."""
 
     k: int
+    width: int
     node_deg: np.ndarray
     node_off: np.ndarray
     msize: np.ndarray
@@ -213,6 +226,7 @@ class Program:
         ex_start = np.cumsum([0, *[len(src) for src, _ in pairs]])
         return cls(
             k=k,
+            width=len(tpl.problem.variables),
             node_deg=_ints(deg),
             node_off=_ints(off),
             msize=_ints(msize),
@@ -248,6 +262,16 @@ class Program:
         """
         n = len(self.node_deg)
         nb, dmax = self.w - self.s, len(self.msize) - 1
+        arrays = [v for v in vars(self).values() if isinstance(v, np.ndarray)]
+        if (
+            width != self.width
+            or dmax < 1
+            or not all(
+                a.ndim == 1 and a.flags.c_contiguous and a.dtype in (np.int64, np.float64)
+                for a in arrays
+            )
+        ):
+            raise InternalError("the compiled solver template is malformed")
         done = np.zeros(n, dtype=bool)
         order_ok = True
         for dst, src in zip(self.edge_dst.tolist(), self.edge_src.tolist(), strict=True):
@@ -258,6 +282,9 @@ class Program:
         ok = (
             order_ok
             and len(self.node_off) == n + 1
+            and self.node_off[0] == 0
+            and len(self.up_off) == dmax + 1
+            and bool(np.all(self.up_off >= 0))
             and _within(self.node_deg, 0, dmax + 1)
             and np.array_equal(np.diff(self.node_off), self.msize[self.node_deg])
             and bool(self.msize[0] == 1 and self.msize[1] == self.k)
@@ -289,6 +316,7 @@ class Program:
             and _within(self.act_one_row, 0, nb)
             and _within(self.act_one_col, 0, nb)
             and len(self.ex_start) == self.k
+            and self.ex_start[0] == 0
             and bool(np.all(np.diff(self.ex_start) >= 0))
             and self.ex_start[-1] == len(self.ex_src) == len(self.ex_dst)
             and _within(self.ex_src, 0, nb)
@@ -317,15 +345,19 @@ def run(
     ``kernel`` is float64 or complex128.
     """
     p = program
+    if kernel.ndim != 3:
+        raise InternalError("null-space bases must be an array (B, N+1, k)")
     batch, width, k = kernel.shape
-    if k != p.k:
-        raise InternalError(f"the template expects {p.k} null-space columns, not {k}")
+    if (width, k) != (p.width, p.k):
+        raise InternalError(
+            f"the template expects null-space bases of shape ({p.width}, {p.k}), not ({width}, {k})"
+        )
     complex_ = np.iscomplexobj(kernel)
     dtype = np.complex128 if complex_ else np.float64
     kern = np.ascontiguousarray(kernel, dtype=dtype)
     leaf_coef = p.leaf_coef.astype(dtype)
     nb = p.w - p.s
-    geev = _zgeev() if complex_ and points else 0
+    geev = _lapack()[1 if complex_ else 0] if points else 0
     if points:
         act, pts = None, np.empty((batch, nb, width), dtype=np.complex128)
     else:
@@ -433,8 +465,10 @@ def refine_real(
     |g_i| decreased.
     """
     p = program
+    if kernel.ndim != 3 or start.ndim != 2 or which.ndim != 1:
+        raise InternalError("refine_real: kernels (B, N+1, k), points (P, N+1), which (P,)")
     batch, width, k = kernel.shape
-    if width != p.width or start.shape[1:] != (width,) or len(which) != len(start):
+    if k < 1 or width != p.width or start.shape[1:] != (width,) or len(which) != len(start):
         raise InternalError("refine_real: the points do not fit the kernels")
     if len(which) and (int(which.min()) < 0 or int(which.max()) >= batch):
         raise InternalError("refine_real: a point refers to no instance")
@@ -486,3 +520,26 @@ def null_space_real(lib: ctypes.CDLL, c: np.ndarray, tol: float) -> tuple[np.nda
     if code != 0:
         raise InternalError(f"the null-space kernel returned {code}")
     return kern, deficient.astype(bool)
+
+
+def eig_real(lib: ctypes.CDLL, a: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Eigenvalues (n,) and right eigenvectors (n, n), as columns, of a real square matrix by
+    the kernel's Hessenberg QR (EISPACK's hqr2), or None where it does not converge.
+
+    For the tests; the online stage calls it on M_aᵀ inside the kernel.
+    """
+    h = np.array(a, dtype=np.float64, order="C")
+    n = h.shape[0]
+    if h.shape != (n, n):
+        raise InternalError("eig_real: a square matrix")
+    v = np.empty((n, n), dtype=np.float64)
+    wr, wi, scratch = np.empty(n), np.empty(n), np.empty(2 * n + 1)
+    if lib.eig_real(n, *(x.ctypes.data for x in (h, v, wr, wi, scratch))):
+        return None
+    w = wr + 1j * wi
+    vecs = v.astype(np.complex128)
+    for e in range(n - 1):
+        if wi[e] > 0:  # a conjugate pair: real and imaginary parts in columns e, e + 1
+            vecs[:, e] = v[:, e] + 1j * v[:, e + 1]
+            vecs[:, e + 1] = v[:, e] - 1j * v[:, e + 1]
+    return w, vecs
