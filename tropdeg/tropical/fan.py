@@ -652,12 +652,18 @@ class LevelArrays:
     def of(
         cls, rays: np.ndarray, basis: np.ndarray, facets: np.ndarray, normals: np.ndarray
     ) -> LevelArrays:
-        """The level from its normals as one (F, f_max, n) array (entries of padding unread)."""
+        """The level from its normals as one (F, f_max, n) array (entries of padding unread).
+
+        The distinct normals are found as distinct byte strings of the int64 rows (numpy's
+        unique over rows, ``axis=0``, is eight times slower), in the order of those bytes.
+        """
         valid = facets >= 0
-        table, inverse = np.unique(normals[valid], axis=0, return_inverse=True)
+        rows = np.ascontiguousarray(normals[valid], dtype=np.int64).reshape(-1, normals.shape[-1])
+        as_bytes = rows.view(np.dtype((np.void, 8 * rows.shape[1]))).reshape(-1)
+        _, first, inverse = np.unique(as_bytes, return_index=True, return_inverse=True)
         index = np.full(facets.shape, -1, dtype=np.int64)
         index[valid] = inverse.reshape(-1)
-        return cls(rays, basis, facets, table.reshape(-1, normals.shape[-1]), index)
+        return cls(rays, basis, facets, rows[first], index)
 
     @cached_property
     def normals(self) -> np.ndarray:
