@@ -69,6 +69,59 @@ def test_a_tampered_template_is_refused(tmp_path) -> None:  # type: ignore[no-un
         load_template(bad)
 
 
+def _resealed(data: dict) -> dict:  # type: ignore[type-arg]
+    """The template with a valid checksum again, as anyone can compute one."""
+    from tropdeg.solvers.online import Template
+
+    payload = {k: v for k, v in data.items() if k != "sha256"}
+    return {**payload, "sha256": Template._digest(payload)}
+
+
+def _doctor(data, what):  # type: ignore[no-untyped-def]
+    if what == "rows":
+        data["rows"] = []
+    elif what == "row generator":
+        data["rows"][0][0] = -1
+    elif what == "negative exponent":
+        data["problem"]["generators"][0][0][1][0] = -1
+    elif what == "inhomogeneous":
+        data["problem"]["generators"][0][0][1][0] += 1
+    elif what == "action":
+        data["action"] = 7
+    elif what == "repeated column":
+        data["basis"][1] = data["basis"][0]
+    elif what == "coordinates":
+        data["problem"]["coordinates"] = data["problem"]["coordinates"][:-1]
+    elif what == "short multiplier":
+        data["rows"][0][1] = data["rows"][0][1][:-1]
+    elif what == "huge degree":
+        data["rows"][0][1][0] = 10**6
+    elif what == "not square":
+        data["rows"] = data["rows"][:-1]
+
+
+DOCTORED = [
+    "rows", "row generator", "negative exponent", "inhomogeneous", "action", "repeated column",
+    "coordinates", "short multiplier", "huge degree", "not square",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("what", DOCTORED)
+def test_a_malformed_template_with_a_valid_checksum_is_refused(tmp_path, what) -> None:  # type: ignore[no-untyped-def]
+    """The checksum is no signature: a file whose structure the online stage cannot trust
+    is refused by its structure, with one line (not an internal error, never a wild index)."""
+    data = json.loads(template_path("fEl").read_text())
+    _doctor(data, what)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(_resealed(data)))
+    with pytest.raises(SolverError, match="malformed") as err:
+        load_template(bad)
+    assert "\n" not in str(err.value)
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(_resealed(json.loads(template_path("fEl").read_text()))))
+    assert load_template(good).shape == (103, 126)
+
+
 def test_the_generic_instance_mod_p_is_zero_dimensional_with_the_right_count() -> None:
     """The random instance over Z/p of f+E+λ: 4 unknowns, 15 polynomials (Theorem 3.10)."""
     from tropdeg.solvers.template import PRIME, random_instance_mod_p

@@ -196,6 +196,11 @@ class Template:
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise SolverError(f"{where} is malformed ({type(exc).__name__}: {exc})") from None
+        problem = _template_problem(tpl)
+        if problem:
+            raise SolverError(
+                f"{where} is malformed: {problem}; rebuild it with 'tropdeg solver build'"
+            )
         return tpl
 
     # ---- derived data (cached) ------------------------------------------------------------
@@ -440,6 +445,85 @@ def unit_phase(m: np.ndarray) -> np.ndarray:
         return m / top
 
 
+MAX_DEGREE = 16
+"""The largest total degree of a generator or a template row that a template may hold."""
+
+MAX_TEMPLATE_ENTRIES = 20_000_000
+"""The largest s × (s + |B|) of a template (160 MB of float64 per instance)."""
+
+
+def _template_problem(tpl: Template) -> str:
+    """What is wrong with a template read from a file, or "" (its structure is sound).
+
+    The checksum only shows that the file is the one that was written; anyone can write a
+    file with a valid checksum.  Everything the online stage indexes by is checked here:
+    the variables and coordinates, the generators (homogeneous, of positive degree at most
+    :data:`MAX_DEGREE`, exponent vectors of the right length), the rows (generator indices,
+    multipliers), the columns E | R | B (distinct monomials of the right length), the action
+    variable, the shape of the leading block, and that γ_a·b is in B or R for every b in B.
+    """
+    p = tpl.problem
+    width, n = len(p.variables), p.n_unknowns
+    params = len(p.parameters)
+    if width == 0 or len(set(p.variables)) != width:
+        return "the variables are empty or repeated"
+    if len(p.coordinates) != width:
+        return f"{len(p.coordinates)} coordinates for {width} variables"
+    for c in p.coordinates:
+        if not (1 <= c.row <= 3 and 1 <= c.col <= 3) or len(c.alpha) != params:
+            return f"coordinate x{c.row}{c.col}·λ^{list(c.alpha)} does not fit"
+        if min(c.alpha, default=0) < 0:
+            return "a coordinate has a negative exponent"
+    plain = {(c.row, c.col) for c in p.coordinates if not any(c.alpha)}
+    if len(plain) != 9 or len(set(p.coordinates)) != width:
+        return "the coordinates are not x11, ..., x33 and their distinct distorted copies"
+    cam = p.camera
+    if cam.focal not in ("", "left", "right", "both"):
+        return f"unknown focal-length convention {cam.focal!r}"
+    if any(not 0 <= i < params for i in (*cam.left_params, *cam.right_params)):
+        return "a camera refers to a parameter that is not there"
+    if p.n_pairs < 1 or n < 1:
+        return f"{p.n_pairs} point pairs for {width} coordinates leave no unknowns"
+    if not p.generators or any(not g for g in p.generators):
+        return "a generator is empty"
+    for g in p.generators:
+        degrees = set()
+        for _, e in g:
+            if len(e) != width or min(e) < 0:
+                return "a generator's exponent vector does not fit the variables"
+            degrees.add(sum(e))
+        if len(degrees) != 1 or not 1 <= degrees.pop() <= MAX_DEGREE:
+            return f"a generator is not homogeneous of degree 1 to {MAX_DEGREE}"
+    if not 0 <= tpl.action < n:
+        return f"the action variable {tpl.action} is not one of the {n} unknowns"
+    columns = (*tpl.excessive, *tpl.reducible, *tpl.basis)
+    if any(len(m) != n or min(m, default=0) < 0 for m in columns):
+        return "a column monomial does not fit the unknowns"
+    if len(set(columns)) != len(columns):
+        return "a column monomial is repeated"
+    if not tpl.reducible or not tpl.basis or len(tpl.basis) != p.degree:
+        return f"|B| = {len(tpl.basis)} and |R| = {len(tpl.reducible)} for degree {p.degree}"
+    if not tpl.rows:
+        return "the template has no rows"
+    degree = [sum(g[0][1]) for g in p.generators]
+    for i, mu in tpl.rows:
+        if not 0 <= i < len(p.generators):
+            return f"a row multiplies generator {i}, which is not there"
+        if len(mu) != n or min(mu, default=0) < 0 or sum(mu) + degree[i] > MAX_DEGREE:
+            return "a row's multiplier does not fit"
+    s, w = tpl.shape
+    if s * w > MAX_TEMPLATE_ENTRIES:
+        return f"the template is {s}×{w}, more than {MAX_TEMPLATE_ENTRIES} entries"
+    square = tpl.e_rank if tpl.e_rank >= 0 else len(tpl.excessive)
+    if tpl.e_rank > len(tpl.excessive) or s - square != len(tpl.reducible):
+        return "the leading block is not square"
+    allowed = set(tpl.basis) | set(tpl.reducible)
+    for b in tpl.basis:
+        if tuple(x + (i == tpl.action) for i, x in enumerate(b)) not in allowed:
+            return "γ_a·b is neither in B nor in R for some b in B"
+    return ""
+
+
 LU_ROWS = 40
 """From this many template rows on, the leading block is eliminated by one LAPACK getrf per
 instance on [A_E A_R | A_B] (see :func:`_lu_reducible`); below it, by stacked solves."""
@@ -504,10 +588,10 @@ def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 
         rhs = -(jh @ val[..., None])
         a = a + 1e-14 * np.abs(np.trace(a, axis1=-2, axis2=-1))[..., None, None] * eye
         with np.errstate(all="ignore"):
-            try:
-                delta = np.linalg.solve(a, rhs)[..., 0]
-            except np.linalg.LinAlgError:
-                break
+            # a singular system stops its own point only (δ = 0), as in the C kernel
+            singular = ~np.isfinite(a).all(axis=(-1, -2)) | (np.linalg.det(a) == 0)
+            a[singular], rhs[singular] = eye, 0.0
+            delta = np.linalg.solve(a, rhs)[..., 0]
         gam = gam + np.where(np.isfinite(delta), delta, 0)
         if step + 1 < steps:
             val, jac = evaluator.jacobian(point(gam))
@@ -516,11 +600,6 @@ def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 
         val1 = np.abs(evaluator.values(cur)).max(axis=-1)
         better = np.isfinite(val1) & (val1 < val0)
     return np.where(better[..., None], cur, m)
-
-
-def _unit(m: np.ndarray) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return m / np.abs(m).max(axis=-1, keepdims=True)
 
 
 MAX_TEMPLATE_BYTES = 64 * 1024 * 1024

@@ -68,12 +68,12 @@ def _parse_label(label: str, parameters: Sequence[str]) -> Coordinate:
 
 
 def _sparse(text: str, variables: Sequence[str]) -> SparsePoly:
-    import sympy
+    """The terms of an equation, by the strict parser (:mod:`tropdeg.backends.polytext`; the
+    text is never evaluated), in lex order, highest first."""
+    from tropdeg.backends import polytext
 
-    gens = sympy.symbols(list(variables))
-    local = dict(zip(variables, gens, strict=True))
-    poly = sympy.Poly(sympy.sympify(text.replace("^", "**"), locals=local), *gens, domain="QQ")
-    return tuple((Fraction(int(c.p), int(c.q)), tuple(int(a) for a in m)) for m, c in poly.terms())
+    terms = polytext.parse(text, variables)
+    return tuple((Fraction(c), tuple(m)) for m, c in sorted(terms.items(), reverse=True))
 
 
 def problem_from_model(
