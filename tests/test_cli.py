@@ -61,6 +61,33 @@ def test_python_dash_m_works():
     assert out.startswith("tropdeg ")
 
 
+def test_the_entry_point_exits_with_mains_status_and_flushed_output(tmp_path):
+    """run() ends the process without the interpreter's teardown: the output is complete,
+    the status is main's, and exit handlers still run (a temporary folder is removed)."""
+    done = subprocess.run(
+        [sys.executable, "-m", "tropdeg", "degree", "--model", "F", "--u",
+         "examples/table1_v.json", "--json"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 0 and json.loads(done.stdout)["degree"] == 8
+    bad = subprocess.run(
+        [sys.executable, "-m", "tropdeg", "degree", "--model", "nonsense"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and not bad.stdout
+    script = (
+        "import atexit, shutil, sys, tempfile\n"
+        f"d = tempfile.mkdtemp(dir={str(tmp_path)!r})\n"
+        "atexit.register(shutil.rmtree, d)\n"
+        "sys.argv = ['tropdeg', 'degree', '--model', 'F', '--u', 'examples/table1_v.json']\n"
+        "from tropdeg.cli import run\n"
+        "run()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0 and "degree      8" in done.stdout
+    assert not any(tmp_path.iterdir())
+
+
 def test_degree_text_and_json(capsys):
     assert main(["degree", "--model", "F", "--u", "examples/table1_v.json"]) == 0
     out = capsys.readouterr().out

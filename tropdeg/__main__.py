@@ -1,5 +1,5 @@
 """``python -m tropdeg`` runs the command-line interface."""
 
-from tropdeg.cli import main
+from tropdeg.cli import run
 
-raise SystemExit(main())
+run()

@@ -13,6 +13,7 @@ with ``--debug``.
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import shlex
@@ -111,3 +112,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+
+
+def run() -> None:
+    """The entry point of ``tropdeg`` and ``python -m tropdeg``: :func:`main`, then exit.
+
+    The exit skips the interpreter's teardown, which frees every object of numpy, python-flint
+    and the library one by one: 25–35 ms, a tenth of a one-shot degree.  Nothing is lost:
+    tropdeg's files are closed when written, the standard streams are flushed here, and the
+    exit handlers (temporary folders, logging, multiprocessing) run first.
+    """
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed, or a full device (main reported it)
+            pass
+    atexit._run_exitfuncs()
+    os._exit(code)
