@@ -15,14 +15,13 @@ arguments that break what the C code relies on (a bug of the caller) raise
 from __future__ import annotations
 
 import ctypes
-import importlib.machinery
-import os
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tropdeg import _clib
 from tropdeg.errors import InternalError
 
 # The kernels' return codes, and the version of their calling convention (see _kernels.c).
@@ -57,36 +56,11 @@ _SIGNATURES = {
 }
 
 
-def _path() -> Path | None:
-    here = Path(__file__).resolve().parent
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        candidate = here / f"_kernels{suffix}"
-        if candidate.exists():
-            return candidate
-    return None
-
-
 @cache
 def _load() -> tuple[ctypes.CDLL | None, str]:
     """The kernels and "C kernels", or None and why numpy runs instead."""
-    if os.environ.get("TROPDEG_KERNELS", "").lower() == "numpy":
-        return None, "numpy (TROPDEG_KERNELS=numpy)"
-    path = _path()
-    if path is None:
-        return None, "numpy (the C kernels are not built: reinstall tropdeg with a C compiler)"
-    try:
-        lib = ctypes.CDLL(str(path))
-        version = lib.tropdeg_kernels_abi
-    except (OSError, AttributeError) as exc:
-        return None, f"numpy (the C kernels at {path} do not load: {exc})"
-    version.restype = ctypes.c_int
-    if version() != ABI:
-        return None, f"numpy (the C kernels at {path} are out of date: reinstall tropdeg)"
-    for name, argtypes in _SIGNATURES.items():
-        fn = getattr(lib, name)
-        fn.argtypes = argtypes
-        fn.restype = ctypes.c_int
-    return lib, "C kernels"
+    here = Path(__file__).resolve().parent
+    return _clib.load(here, "_kernels", "tropdeg_kernels_abi", ABI, _SIGNATURES)
 
 
 def library() -> ctypes.CDLL | None:

@@ -133,6 +133,23 @@ static void balance(int64_t nn, double *h, double *d) {
     }
 }
 
+/* Rows lo..hi of columns k, k+1 (and k+2 unless last) of the nn-wide row-major matrix a times
+ * the double-shift reflector (x, y, z, q, r) of hqr2, from the right. */
+static inline void reflect_columns(double *a, int64_t nn, int64_t lo, int64_t hi, int64_t k,
+                                   int notlast, const double *refl) {
+    const double x = refl[0], y = refl[1], z = refl[2], q = refl[3], r = refl[4];
+    for (int64_t i = lo; i <= hi; i++) {
+        double *row = a + i * nn + k;
+        double p = x * row[0] + y * row[1];
+        if (notlast) {
+            p = p + z * row[2];
+            row[2] -= p * r;
+        }
+        row[0] -= p;
+        row[1] -= p * q;
+    }
+}
+
 static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, double *wi) {
     const int64_t low = 0, high = nn - 1;
     double *scale = ort + nn;
@@ -310,25 +327,10 @@ static int small_eig(int64_t nn, double *h, double *v, double *ort, double *wr, 
                         H(k, j) -= p * x;
                         H(k + 1, j) -= p * y;
                     }
-                    int64_t top = n < k + 3 ? n : k + 3;
-                    for (int64_t i = 0; i <= top; i++) {
-                        p = x * H(i, k) + y * H(i, k + 1);
-                        if (notlast) {
-                            p = p + z * H(i, k + 2);
-                            H(i, k + 2) -= p * r;
-                        }
-                        H(i, k) -= p;
-                        H(i, k + 1) -= p * q;
-                    }
-                    for (int64_t i = low; i <= high; i++) {
-                        p = x * V(i, k) + y * V(i, k + 1);
-                        if (notlast) {
-                            p = p + z * V(i, k + 2);
-                            V(i, k + 2) -= p * r;
-                        }
-                        V(i, k) -= p;
-                        V(i, k + 1) -= p * q;
-                    }
+                    /* column modification of H, and the same on the accumulated V */
+                    double refl[5] = {x, y, z, q, r};
+                    reflect_columns(h, nn, 0, n < k + 3 ? n : k + 3, k, notlast, refl);
+                    reflect_columns(v, nn, low, high, k, notlast, refl);
                 }
             }
         }
