@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import contextlib
 import importlib
 import os
 import shlex
@@ -124,9 +125,8 @@ def run() -> None:
     """
     code = main()
     for stream in (sys.stdout, sys.stderr):
-        try:
+        # closed, or a full device (which main has reported)
+        with contextlib.suppress(OSError, ValueError):
             stream.flush()
-        except (OSError, ValueError):  # closed, or a full device (main reported it)
-            pass
     atexit._run_exitfuncs()
     os._exit(code)
