@@ -158,13 +158,13 @@ def _set_shape(meta, name, shape):
         (lambda m: None, lambda b: b[:-1], "truncated"),
         (lambda m: None, lambda b: b + b"\0", "bytes after"),
         (lambda m: _set_shape(m, "1.rays", [3, -1]), lambda b: b, "bad shape"),
-        (lambda m: _set_shape(m, "1.basis", [1, 3]), lambda b: b, "do not match"),
+        (lambda m: _set_shape(m, "1.basis", [1, 3]), lambda b: b, "does not fit"),
         (lambda m: m["arrays"].pop(), lambda b: b[:-3], "normal_index"),
         (lambda m: None, lambda b: b[:-1] + b"\x05", "normals of a level"),  # not in the table
         (lambda m: None, lambda b: b[:-1] + b"\xff", "normals of a level"),  # a facet without
-        (lambda m: None, lambda b: b[:12] + b"\x09" + b[13:], "do not match"),  # a cone's ray
-        (lambda m: None, lambda b: b[:15] + b"\x07" + b[16:], "do not match"),  # a basis ray
-        (lambda m: None, lambda b: b[:18] + b"\x01" + b[19:], "do not match"),  # a facet
+        (lambda m: None, lambda b: b[:12] + b"\x09" + b[13:], "does not fit"),  # a cone's ray
+        (lambda m: None, lambda b: b[:15] + b"\x07" + b[16:], "does not fit"),  # a basis ray
+        (lambda m: None, lambda b: b[:18] + b"\x01" + b[19:], "does not fit"),  # a facet
         (lambda m: m.update(convention="sideways"), lambda b: b, "sideways"),
     ],
 )
@@ -178,6 +178,49 @@ def test_malformed_arrays_are_refused(tmp_path, edit_meta, edit_blob, message):
     cache.write_fan(path, line_fan(), {})
     rewrite(path, edit_meta, edit_blob)
     with pytest.raises(CacheError, match=message):
+        cache.read_fan(path)
+
+
+def test_a_basis_outside_its_face_and_huge_entries_are_refused(tmp_path):
+    """The engines read each face's basis and its entries as int64 below 2^62: a basis ray
+    that is a ray of the fan but not of the face, a ray entry of -2^63 and a normal of 2^62
+    are refused as the file is read (the checksum is valid)."""
+    path = tmp_path / "line.json.gz"
+    cache.write_fan(path, line_fan(), {})
+    rewrite(path, edit_blob=lambda b: b[:15] + b"\x01" + b[16:])  # face 0's basis: ray 1
+    with pytest.raises(CacheError, match="does not fit"):
+        cache.read_fan(path)
+    wide = Fan.create(3, [(1, 0, 0), (0, 1, 0), (0, 0, 2**40)], [(1, 1, 1)], [[0], [1], [2]],
+                      [1, 1, 1], Convention.MAX)  # fmt: skip
+    cache.write_fan(path, wide, {})
+    # the rays are <i8 (24 bytes); the last one's last entry becomes -2^63
+    rewrite(
+        path, edit_blob=lambda b: b[:64] + (-(2**63)).to_bytes(8, "little", signed=True) + b[72:]
+    )
+    with pytest.raises(CacheError, match="2\\^62"):
+        cache.read_fan(path)
+
+
+@pytest.mark.parametrize("version", [1, 2])
+@pytest.mark.parametrize("damage", ["normals shape", "infinity", "facet out of range"])
+def test_damaged_old_versions_are_refused(tmp_path, version, damage):
+    """Files of versions 1 and 2 get the same structural checks as version 3, and JSON's
+    Infinity or a mismatched shape is a CacheError, never a traceback."""
+    path = tmp_path / "line.json.gz"
+    cache.write_fan(path, line_fan(), {})
+    header, _, _ = parts(path)
+    header["version"] = version
+    data = json.loads(json_payload(line_fan(), version))
+    if damage == "normals shape":
+        data["faces"][1]["normals"]["shape"] = [1, 3, 1]
+    elif damage == "infinity":
+        data["lineality"] = [[float("inf"), 1, 1]]
+    else:
+        facets = np.array([[0], [0], [7]], dtype="<i4" if version == 1 else "<i1")
+        key = "int32" if version == 1 else "base64"
+        data["faces"][1]["facets"][key] = base64.b64encode(facets.tobytes()).decode()
+    put(path, header, json.dumps(data).encode())
+    with pytest.raises(CacheError):
         cache.read_fan(path)
 
 

@@ -98,11 +98,18 @@ def _doctor(data, what):  # type: ignore[no-untyped-def]
         data["rows"][0][1][0] = 10**6
     elif what == "not square":
         data["rows"] = data["rows"][:-1]
+    elif what == "infinite action":
+        data["action"] = float("inf")
+    elif what == "fractional action":
+        data["action"] = 1.9
+    elif what == "huge coefficient":
+        data["problem"]["generators"][0][0][0] = "1e999999999"
 
 
 DOCTORED = [
     "rows", "row generator", "negative exponent", "inhomogeneous", "action", "repeated column",
-    "coordinates", "short multiplier", "huge degree", "not square",
+    "coordinates", "short multiplier", "huge degree", "not square", "infinite action",
+    "fractional action", "huge coefficient",
 ]  # fmt: skip
 
 
@@ -114,7 +121,7 @@ def test_a_malformed_template_with_a_valid_checksum_is_refused(tmp_path, what) -
     _doctor(data, what)
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(_resealed(data)))
-    with pytest.raises(SolverError, match="malformed") as err:
+    with pytest.raises(SolverError, match=r"malformed|not valid JSON") as err:
         load_template(bad)
     assert "\n" not in str(err.value)
     good = tmp_path / "good.json"

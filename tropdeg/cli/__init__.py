@@ -120,13 +120,13 @@ def run() -> None:
 
     The exit skips the interpreter's teardown, which frees every object of numpy, python-flint
     and the library one by one: 25–35 ms, a tenth of a one-shot degree.  Nothing is lost:
-    tropdeg's files are closed when written, the standard streams are flushed here, and the
-    exit handlers (temporary folders, logging, multiprocessing) run first.
+    tropdeg's files are closed when written, the exit handlers (temporary folders, logging,
+    multiprocessing) run here, and then the standard streams are flushed.
     """
     code = main()
+    atexit._run_exitfuncs()  # first: what they print is flushed below
     for stream in (sys.stdout, sys.stderr):
         # closed, or a full device (which main has reported)
         with contextlib.suppress(OSError, ValueError):
             stream.flush()
-    atexit._run_exitfuncs()
     os._exit(code)

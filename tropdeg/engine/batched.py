@@ -594,7 +594,8 @@ class Engine:
         lib = native.library()
         b_z = points.bound + points.scale_bound * _bound(self.xi_w)
         b_big = max(points.bound, b_z)
-        bound = 2 * self.n * lvl.normals_bound * b_dir * b_big  # of every h·w
+        # of every h·w, and (with |h| counted as at least 1) of every entry of w itself
+        bound = 2 * self.n * max(lvl.normals_bound, 1) * b_dir * b_big
         if lib is not None and bound < 2**126:
             zs = points.state[idx, 0][:, self.w_rows]
             # rows (i, 0) hold c·(w_i − ξ_(i,0)), or the n rows below hold c·w

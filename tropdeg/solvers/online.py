@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from functools import cached_property
@@ -37,6 +38,24 @@ FORMAT = "tropdeg-solver-template"
 FORMAT_VERSION = 1
 
 Mono = tuple[int, ...]
+
+
+def _int(x: Any) -> int:
+    """A JSON integer, strictly: 1.9, true and 1e400 are not integers of a template."""
+    if type(x) is not int:
+        raise TypeError(f"{x!r} is not an integer")
+    return x
+
+
+_RATIONAL = re.compile(r"-?[0-9]{1,1000}(/[0-9]{1,1000})?")
+
+
+def _coefficient(c: Any) -> Fraction:
+    """A coefficient as the writer writes it (``str`` of a Fraction: "a" or "a/b", at most
+    1000 digits each); no exponents, so that "1e999999999" cannot ask for a billion digits."""
+    if not isinstance(c, str) or not _RATIONAL.fullmatch(c):
+        raise ValueError(f"the coefficient {str(c)[:40]!r} is not a rational a/b")
+    return Fraction(c)
 
 
 def _problem_to_json(p: Problem) -> dict[str, Any]:
@@ -68,15 +87,18 @@ def _problem_from_json(d: dict[str, Any]) -> Problem:
         config=d["config"],
         parameters=tuple(d["parameters"]),
         variables=tuple(d["variables"]),
-        coordinates=tuple(Coordinate(int(a), int(b), tuple(c)) for a, b, c in d["coordinates"]),
-        generators=tuple(
-            tuple((Fraction(c), tuple(int(x) for x in e)) for c, e in g) for g in d["generators"]
+        coordinates=tuple(
+            Coordinate(_int(a), _int(b), tuple(_int(x) for x in c)) for a, b, c in d["coordinates"]
         ),
-        n_pairs=int(d["n_pairs"]),
-        degree=int(d["degree"]),
+        generators=tuple(
+            tuple((_coefficient(c), tuple(_int(x) for x in e)) for c, e in g)
+            for g in d["generators"]
+        ),
+        n_pairs=_int(d["n_pairs"]),
+        degree=_int(d["degree"]),
         camera=Camera(
-            tuple(cam["left_params"]),
-            tuple(cam["right_params"]),
+            tuple(_int(x) for x in cam["left_params"]),
+            tuple(_int(x) for x in cam["right_params"]),
             str(cam["focal"]),
             bool(cam["calibrated"]),
         ),
@@ -185,16 +207,16 @@ class Template:
         try:
             tpl = cls(
                 problem=_problem_from_json(payload["problem"]),
-                action=int(payload["action"]),
-                rows=tuple((int(i), tuple(int(x) for x in mu)) for i, mu in payload["rows"]),
-                excessive=tuple(tuple(int(x) for x in m) for m in payload["excessive"]),
-                reducible=tuple(tuple(int(x) for x in m) for m in payload["reducible"]),
-                basis=tuple(tuple(int(x) for x in m) for m in payload["basis"]),
+                action=_int(payload["action"]),
+                rows=tuple((_int(i), tuple(_int(x) for x in mu)) for i, mu in payload["rows"]),
+                excessive=tuple(tuple(_int(x) for x in m) for m in payload["excessive"]),
+                reducible=tuple(tuple(_int(x) for x in m) for m in payload["reducible"]),
+                basis=tuple(tuple(_int(x) for x in m) for m in payload["basis"]),
                 provenance=dict(payload.get("provenance", {})),
                 checksum=digest,
-                e_rank=int(payload.get("e_rank", -1)),
+                e_rank=_int(payload.get("e_rank", -1)),
             )
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError, ZeroDivisionError) as exc:
             raise SolverError(f"{where} is malformed ({type(exc).__name__}: {exc})") from None
         problem = _template_problem(tpl)
         if problem:
@@ -605,6 +627,10 @@ def refine(evaluator: PolyEval, kernel: np.ndarray, m: np.ndarray, steps: int = 
 MAX_TEMPLATE_BYTES = 64 * 1024 * 1024
 
 
+def _no_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number of a template")
+
+
 def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
@@ -624,7 +650,7 @@ def load_template(path: str | Path) -> Template:
         if p.stat().st_size > MAX_TEMPLATE_BYTES:
             raise SolverError(f"template {str(p)!r} is larger than {MAX_TEMPLATE_BYTES} bytes")
         text = p.read_bytes().decode("utf-8")
-        data = json.loads(text, object_pairs_hook=_unique_keys)
+        data = json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_no_constant)
     except FileNotFoundError:
         raise SolverError(
             f"no solver template {str(p)!r}; give a built-in name (tropdeg solver list) or a "

@@ -159,8 +159,8 @@ def decode_payload(
 ) -> tuple[Fan, IntMatrix | None]:
     """The fan (in ``convention``, if given) and the stabiliser of a version 3 payload.
 
-    Raises FanError, TypeError, ValueError or KeyError on a malformed payload (the caller
-    names the file).
+    Raises FanError, TypeError, ValueError, KeyError, IndexError or OverflowError on a
+    malformed payload (the caller names the file).
     """
     first, _, blob = payload.partition(b"\n")
     meta = json.loads(first)
@@ -188,30 +188,23 @@ def decode_payload(
     while f"{len(levels)}.rays" in arrays:
         j = len(levels)
         rays, basis, facets, table, index = (arrays[f"{j}.{name}"] for name in LEVEL_ARRAYS)
-        below = len(levels[-1]) if levels else 0
-        if not (
-            rays.ndim == basis.ndim == facets.ndim == table.ndim == 2
-            and basis.shape == (len(rays), j)
-            and len(facets) == len(rays)
-            and table.shape[1] == n
-            and _within(rays, -1, n_rays)
-            and _within(basis, 0, n_rays)
-            and _within(facets, -1, below)
-        ):
-            raise ValueError(f"the arrays of level {j} of the face lattice do not match")
         # widened first: -(-2^7) does not fit in int8
         table = np.negative(table, dtype=np.int64) if negate else table.astype(np.int64)
         rays, basis, facets, index = (a.astype(np.int64) for a in (rays, basis, facets, index))
         levels.append(LevelArrays(rays, basis, facets, table, index))
     if not levels:
         raise ValueError("no face lattice")
+    lattice = FaceLattice(levels)
+    lattice.check(n_rays, n)
     rays = arrays["rays"].astype(np.int64)
+    if not _within(rays, 1 - 2**62, 2**62):
+        raise ValueError("a ray has an entry beyond the engine's bound 2^62")
     fan = Fan.from_face_lattice(
         n,
         -rays if negate else rays,
         meta["lineality"],
         arrays["multiplicities"],
-        FaceLattice(levels),
+        lattice,
         target,
     )
     stabilizer = meta.get("stabilizer")
@@ -276,7 +269,7 @@ def read_fan(path: Path, convention: Convention | None = None) -> FanRecord:
             fan, stabilizer = decode_payload(payload, convention)
         else:
             fan, stabilizer = _decode_json_payload(payload, convention)
-    except (FanError, TypeError, ValueError, KeyError) as exc:
+    except (FanError, TypeError, ValueError, KeyError, IndexError, OverflowError) as exc:
         raise CacheError(f"fan cache file {path}: {exc}") from None
     return FanRecord(fan, header["provenance"], header.get("summary", {}), stabilizer, Path(path))
 

@@ -309,6 +309,7 @@ class Fan:
 
     def set_face_lattice(self, lat: FaceLattice) -> None:
         """Install a face lattice read from a cache file (it is checked for consistency)."""
+        lat.check(len(self.rays), self.ambient_dim)
         top = lat.arrays[-1].rays
         valid = top >= 0
         lengths = valid.sum(axis=1)
@@ -619,6 +620,11 @@ class Face:
     basis: tuple[int, ...]
 
 
+def _in_range(a: np.ndarray, low: int, high: int) -> bool:
+    """Whether every entry of ``a`` lies in low .. high − 1."""
+    return not a.size or (int(a.min()) >= low and int(a.max()) < high)
+
+
 @dataclass(frozen=True, eq=False)
 class LevelArrays:
     """The faces of one dimension as padded integer arrays (what the fast engine reads).
@@ -626,8 +632,8 @@ class LevelArrays:
     ``rays`` (F, r_max) and ``facets`` (F, f_max) are padded with −1; ``basis`` (F, j) lists,
     per face of dimension lineality + j, the rays that extend the lineality basis to a basis
     of its span.  The inward facet normals are kept once per level: ``normal_table`` (k, n)
-    holds the distinct normals of the level (E's 90,612 facets of faces of dimension 4 have
-    2,495), and ``normal_index`` (F, f_max) the row of each facet's normal, −1 where
+    holds the distinct normals of the level (the 60,984 facets of E's level 4 have 2,494),
+    and ``normal_index`` (F, f_max) the row of each facet's normal, −1 where
     ``facets`` is padded.  :attr:`normals` is the (F, f_max, n) array they stand for, padded
     with 0.  The index is checked against the table and the padding (FanError).
     """
@@ -744,6 +750,31 @@ class FaceLattice:
             ),
             tuple(lvl.basis[index].tolist()),
         )
+
+    def check(self, n_rays: int, ambient_dim: int) -> None:
+        """Refuse (FanError) a lattice read from a file whose indices or entries the engines
+        cannot follow: the rays of each face among the fan's ``n_rays`` rays (or the padding
+        −1), its basis among its own rays, its facets among the faces one level down (or −1),
+        facet normals of width ``ambient_dim`` with entries below 2^62 in absolute value (the
+        engine's bound for int64 data).  Shapes and index ranges only: the geometry is the
+        file's (its checksum, and for a user fan the tropical test of its cones)."""
+        below = 0
+        for j, lvl in enumerate(self.arrays):
+            rays, basis, facets, table = lvl.rays, lvl.basis, lvl.facets, lvl.normal_table
+            ok = (
+                rays.ndim == basis.ndim == facets.ndim == table.ndim == 2
+                and basis.shape == (len(rays), j)
+                and len(facets) == len(rays)
+                and table.shape[1] == ambient_dim
+                and _in_range(rays, -1, n_rays)
+                and _in_range(basis, 0, n_rays)
+                and _in_range(facets, -1, below)
+                and _in_range(table, 1 - 2**62, 2**62)
+                and bool((basis[:, :, None] == rays[:, None, :]).any(axis=2).all())
+            )
+            if not ok:
+                raise FanError(f"level {j} of the face lattice does not fit the fan")
+            below = len(rays)
 
     def __eq__(self, other: object) -> bool:
         return (
