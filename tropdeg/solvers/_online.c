@@ -509,11 +509,11 @@ static int eigen_complex(int64_t nb, double complex *mat, const void *geev, doub
 /* ---- Gauss-Newton refinement of real points (tropdeg/solvers/online.py: refine) --------- */
 
 /* One term c m_{v_0} ... m_{v_{d-1}} of polynomial row: its value into *val and, if row is
- * not NULL, its partial derivatives into row (prefix times suffix products).  Inlined with
- * a constant d the loops unroll and the products stay in registers. */
+ * not NULL, its partial derivatives into row (prefix times suffix products; pre holds the
+ * d + 1 prefixes).  Inlined with a constant d the loops unroll and the products stay in
+ * registers. */
 static inline void term(int64_t d, double c, const int64_t *v, const double *m, double *val,
-                        double *row) {
-    double pre[8];
+                        double *row, double *pre) {
     pre[0] = c;
     for (int64_t i = 0; i < d; i++) pre[i + 1] = pre[i] * m[v[i]];
     *val += pre[d];
@@ -527,32 +527,25 @@ static inline void term(int64_t d, double c, const int64_t *v, const double *m, 
 
 /* The polynomials g_i = Σ_t coef[t] Π_{v in vars[start[t] .. start[t + 1])} m_v over their
  * terms t (of polynomial poly[t]) at m: values val (n_polys) and, if jac is not NULL, the
- * Jacobian jac (n_polys × width, zeroed here).  Terms of degree up to 7 (the program sorts
- * them by degree, so the switch is predictable); longer ones go through pre. */
+ * Jacobian jac (n_polys × width, zeroed here).  Terms of degree up to 7 are expanded with
+ * their degree a constant (the program sorts them by degree, so the switch is predictable);
+ * longer ones keep their prefixes in pre (max_deg + 1 doubles). */
 static void evaluate(int64_t n_polys, int64_t width, int64_t n_terms, const int64_t *poly,
                      const double *coef, const int64_t *start, const int64_t *vars,
                      const double *m, double *val, double *jac, double *pre) {
     for (int64_t i = 0; i < n_polys; i++) val[i] = 0;
     if (jac)
         for (int64_t i = 0; i < n_polys * width; i++) jac[i] = 0;
+    double local[8];
     for (int64_t t = 0; t < n_terms; t++) {
         const int64_t *v = vars + start[t], d = start[t + 1] - start[t];
         double *out = val + poly[t], *row = jac ? jac + poly[t] * width : NULL;
         switch (d) {
 #define TERM(D) \
-    case D: term(D, coef[t], v, m, out, row); break;
+    case D: term(D, coef[t], v, m, out, row, local); break;
             TERM(0) TERM(1) TERM(2) TERM(3) TERM(4) TERM(5) TERM(6) TERM(7)
 #undef TERM
-        default:
-            pre[0] = coef[t];
-            for (int64_t i = 0; i < d; i++) pre[i + 1] = pre[i] * m[v[i]];
-            *out += pre[d];
-            if (!row) break;
-            double suf = 1;
-            for (int64_t i = d - 1; i >= 0; i--) {
-                row[v[i]] += pre[i] * suf;
-                suf *= m[v[i]];
-            }
+        default: term(d, coef[t], v, m, out, row, pre);
         }
     }
 }
