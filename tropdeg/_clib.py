@@ -11,6 +11,8 @@ from __future__ import annotations
 import ctypes
 import importlib.machinery
 import os
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -51,3 +53,25 @@ def load(
         fn.argtypes = argtypes
         fn.restype = ctypes.c_int
     return lib, "C kernels"
+
+
+class KernelLibrary:
+    """One kernel library, loaded by ``load`` (a call of :func:`load`) on first use.
+
+    A module exposes :meth:`library`, :meth:`status` and :meth:`reload` as its own functions.
+    """
+
+    def __init__(self, load: Callable[[], tuple[ctypes.CDLL | None, str]]) -> None:
+        self._load = cache(load)
+
+    def library(self) -> ctypes.CDLL | None:
+        """The loaded kernels, or None (not built, out of date, or TROPDEG_KERNELS=numpy)."""
+        return self._load()[0]
+
+    def status(self) -> str:
+        """'C kernels' or 'numpy (…why…)', for messages and benchmarks."""
+        return self._load()[1]
+
+    def reload(self) -> None:
+        """Forget the loaded kernels, e.g. after changing TROPDEG_KERNELS."""
+        self._load.cache_clear()

@@ -15,7 +15,6 @@ arguments that break what the C code relies on (a bug of the caller) raise
 from __future__ import annotations
 
 import ctypes
-from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -56,26 +55,14 @@ _SIGNATURES = {
 }
 
 
-@cache
 def _load() -> tuple[ctypes.CDLL | None, str]:
-    """The kernels and "C kernels", or None and why numpy runs instead."""
+    """The kernels and "C kernels", or None and why numpy runs instead (ABI read now)."""
     here = Path(__file__).resolve().parent
     return _clib.load(here, "_kernels", "tropdeg_kernels_abi", ABI, _SIGNATURES)
 
 
-def library() -> ctypes.CDLL | None:
-    """The loaded kernels, or None (not built, out of date, or TROPDEG_KERNELS=numpy)."""
-    return _load()[0]
-
-
-def status() -> str:
-    """'C kernels' or 'numpy (…why…)', for messages and benchmarks."""
-    return _load()[1]
-
-
-def reload() -> None:
-    """Forget the loaded kernels, e.g. after changing TROPDEG_KERNELS."""
-    _load.cache_clear()
+_LIBRARY = _clib.KernelLibrary(_load)
+library, status, reload = _LIBRARY.library, _LIBRARY.status, _LIBRARY.reload
 
 
 class KernelError(Exception):

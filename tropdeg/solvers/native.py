@@ -70,7 +70,6 @@ _SIGNATURES = {
 }
 
 
-@cache
 def _load() -> tuple[ctypes.CDLL | None, str]:
     lib, why = _clib.load(
         Path(__file__).resolve().parent, "_online", "tropdeg_online_abi", ABI, _SIGNATURES
@@ -79,6 +78,10 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         lib.online_eig_scratch.argtypes = [_I64, _I64]
         lib.online_eig_scratch.restype = _I64
     return lib, why
+
+
+_LIBRARY = _clib.KernelLibrary(_load)
+library, status, reload = _LIBRARY.library, _LIBRARY.status, _LIBRARY.reload
 
 
 _CAPSULE_NAME = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(
@@ -99,21 +102,6 @@ def _lapack() -> tuple[int, int]:
         capsule = cython_lapack.__pyx_capi__[routine]
         out.append(int(_CAPSULE_POINTER(capsule, _CAPSULE_NAME(capsule))))
     return out[0], out[1]
-
-
-def library() -> ctypes.CDLL | None:
-    """The loaded kernel, or None (not built, out of date, or TROPDEG_KERNELS=numpy)."""
-    return _load()[0]
-
-
-def status() -> str:
-    """'C kernels' or 'numpy (…why…)', for messages and benchmarks."""
-    return _load()[1]
-
-
-def reload() -> None:
-    """Forget the loaded kernel, e.g. after changing TROPDEG_KERNELS."""
-    _load.cache_clear()
 
 
 def _ints(values: object) -> np.ndarray:
