@@ -355,6 +355,7 @@ class Solver:
         exact = [[[Fraction(v) for v in pt] for pt in pair] for pair in rows]
         kl, kr = len(prob.camera.left_params), len(prob.camera.right_params)
         from tropdeg.solvers.problem import constraint_terms
+        from tropdeg.solvers.template import pivot_columns
 
         spec = constraint_terms(prob)
         cmat = []
@@ -369,12 +370,7 @@ class Solver:
         rref, rank = fm.rref()
         if rank < d:
             raise SolverError("the pairs give a rank-deficient constraint matrix")
-        pivots = []
-        for i in range(rank):
-            for j in range(width):
-                if rref[i, j] != 0:
-                    pivots.append(j)
-                    break
+        pivots = pivot_columns(rref, rank, width)
         free = [j for j in range(width) if j not in pivots]
         kern = np.zeros((width, len(free)), dtype=object)
         kern[:] = Fraction(0)

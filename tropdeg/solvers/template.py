@@ -142,6 +142,18 @@ def _rank(rows: np.ndarray, p: int) -> int:
     return int(m.rank())
 
 
+def pivot_columns(rref: Any, rank: int, ncols: int) -> list[int]:
+    """The pivot column of each of the first ``rank`` rows of a reduced row echelon form (a
+    python-flint nmod_mat or fmpq_mat)."""
+    pivots = []
+    for i in range(rank):
+        for j in range(ncols):
+            if rref[i, j] != 0:
+                pivots.append(j)
+                break
+    return pivots
+
+
 def _rref_pivots(rows: np.ndarray, p: int) -> list[int]:
     import flint
 
@@ -149,14 +161,7 @@ def _rref_pivots(rows: np.ndarray, p: int) -> list[int]:
         return []
     m = flint.nmod_mat(rows.shape[0], rows.shape[1], [int(x) for x in rows.ravel()], p)
     r, rank = m.rref()
-    pivots = []
-    ncols = rows.shape[1]
-    for i in range(rank):
-        for j in range(ncols):
-            if int(r[i, j]) != 0:
-                pivots.append(j)
-                break
-    return pivots
+    return pivot_columns(r, rank, rows.shape[1])
 
 
 def _kernel_mod_p(c: np.ndarray, p: int) -> np.ndarray:
@@ -166,12 +171,7 @@ def _kernel_mod_p(c: np.ndarray, p: int) -> np.ndarray:
     d, n = c.shape
     m = flint.nmod_mat(d, n, [int(x) for x in c.ravel()], p)
     r, rank = m.rref()
-    pivots = []
-    for i in range(rank):
-        for j in range(n):
-            if int(r[i, j]) != 0:
-                pivots.append(j)
-                break
+    pivots = pivot_columns(r, rank, n)
     free = [j for j in range(n) if j not in pivots]
     basis = np.zeros((n, len(free)), dtype=np.int64)
     for a, f in enumerate(free):
