@@ -47,7 +47,7 @@ import numpy as np
 
 from tropdeg.errors import CacheError, FanError
 from tropdeg.lattice import IntMatrix
-from tropdeg.tropical.fan import Convention, FaceLattice, Fan, LevelArrays
+from tropdeg.tropical.fan import Convention, FaceLattice, Fan, LevelArrays, in_range
 
 FORMAT = "tropdeg-fan"
 VERSION = 3
@@ -149,11 +149,6 @@ def encode_payload(fan: Fan, stabilizer: IntMatrix | None = None) -> bytes:
     return canonical_json(meta) + b"\n" + b"".join(blobs)
 
 
-def _within(a: np.ndarray, low: int, high: int) -> bool:
-    """Whether every entry of ``a`` lies in low .. high − 1 (an index, or the padding −1)."""
-    return not a.size or (int(a.min()) >= low and int(a.max()) < high)
-
-
 def decode_payload(
     payload: bytes, convention: Convention | None = None
 ) -> tuple[Fan, IntMatrix | None]:
@@ -197,7 +192,7 @@ def decode_payload(
     lattice = FaceLattice(levels)
     lattice.check(n_rays, n)
     rays = arrays["rays"].astype(np.int64)
-    if not _within(rays, 1 - 2**62, 2**62):
+    if not in_range(rays, 1 - 2**62, 2**62):
         raise ValueError("a ray has an entry beyond the engine's bound 2^62")
     fan = Fan.from_face_lattice(
         n,

@@ -620,7 +620,7 @@ class Face:
     basis: tuple[int, ...]
 
 
-def _in_range(a: np.ndarray, low: int, high: int) -> bool:
+def in_range(a: np.ndarray, low: int, high: int) -> bool:
     """Whether every entry of ``a`` lies in low .. high − 1."""
     return not a.size or (int(a.min()) >= low and int(a.max()) < high)
 
@@ -766,10 +766,10 @@ class FaceLattice:
                 and basis.shape == (len(rays), j)
                 and len(facets) == len(rays)
                 and table.shape[1] == ambient_dim
-                and _in_range(rays, -1, n_rays)
-                and _in_range(basis, 0, n_rays)
-                and _in_range(facets, -1, below)
-                and _in_range(table, 1 - 2**62, 2**62)
+                and in_range(rays, -1, n_rays)
+                and in_range(basis, 0, n_rays)
+                and in_range(facets, -1, below)
+                and in_range(table, 1 - 2**62, 2**62)
                 and bool((basis[:, :, None] == rays[:, None, :]).any(axis=2).all())
             )
             if not ok:
