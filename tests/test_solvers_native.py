@@ -101,8 +101,8 @@ def test_a_corrupted_program_is_refused_before_the_call() -> None:
     )
     for bad in (bad_fill, bad_var, bad_order):
         with pytest.raises(InternalError, match="outside"):
-            bad.check(width)
-    program.check(width)
+            bad.check()
+    program.check()
     for shape in ((1, width, program.k + 1), (1, 2, program.k), (width, program.k)):
         with pytest.raises(InternalError, match="null-space bases"):
             native.run(native.library(), program, np.zeros(shape))

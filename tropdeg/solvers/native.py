@@ -242,7 +242,7 @@ class Program:
             ex_start=_ints(ex_start),
         )
 
-    def check(self, width: int) -> None:
+    def check(self) -> None:
         """Every index the C code follows lies inside its array (else an internal error).
 
         Also that each edge raises the degree by one and comes after every edge into its
@@ -251,13 +251,9 @@ class Program:
         n = len(self.node_deg)
         nb, dmax = self.w - self.s, len(self.msize) - 1
         arrays = [v for v in vars(self).values() if isinstance(v, np.ndarray)]
-        if (
-            width != self.width
-            or dmax < 1
-            or not all(
-                a.ndim == 1 and a.flags.c_contiguous and a.dtype in (np.int64, np.float64)
-                for a in arrays
-            )
+        if dmax < 1 or not all(
+            a.ndim == 1 and a.flags.c_contiguous and a.dtype in (np.int64, np.float64)
+            for a in arrays
         ):
             raise InternalError("the compiled solver template is malformed")
         done = np.zeros(n, dtype=bool)
@@ -277,7 +273,7 @@ class Program:
             and np.array_equal(np.diff(self.node_off), self.msize[self.node_deg])
             and bool(self.msize[0] == 1 and self.msize[1] == self.k)
             and bool(np.all(self.node_deg[self.edge_dst] == self.node_deg[self.edge_src] + 1))
-            and _within(self.edge_var, 0, width)
+            and _within(self.edge_var, 0, self.width)
             and _within(self.leaf_node, 0, n)
             and bool(np.all(self.node_deg[self.leaf_node] == 0))
             and len(self.leaf_coef) == len(self.leaf_node)

@@ -295,7 +295,7 @@ class Template:
     def _program(self) -> native.Program:
         """The template compiled for the C kernel, its indices checked."""
         program = native.Program.compile(self)
-        program.check(len(self.problem.variables))
+        program.check()
         return program
 
     @cached_property
