@@ -88,7 +88,7 @@ def test_a_formulation_that_does_not_fit_is_named() -> None:
     one_less = replace(
         f, kept=moved, eliminated=f.eliminated[1:], exponents=(*f.exponents, f.exponents[0])
     )
-    assert "data" in one_less.check(problem)
+    assert "for 8 constraints" in one_less.check(problem)
     assert "unknown formulation" in replace(f, kind="magic").check(problem)
     assert fm.nullspace(problem).check(problem) == ""
 

@@ -91,14 +91,16 @@ def test_a_rational_coefficient_and_left_out_coordinates() -> None:
         "datum": ["p", "q"],
         "constraints": [{"x11": "1/2*p^2 - q", "x33": "p*q - p*q"}, {"x12": "3"}],
     }
-    with pytest.raises(SolverError, match="7 data × 2 constraints = 14, but dim X_\\[u\\] = 7"):
+    with pytest.raises(SolverError, match="3 data × 2 constraints = 6, but dim X_\\[u\\] = 7"):
+        pf.parse_cut({**doc, "data": 3}, labels, 7, "F")
+    with pytest.raises(SolverError, match="= 14 on P\\^8 leave no point"):
         pf.parse_cut({**doc, "data": 7}, labels, 7, "F")
-    cut = pf.parse_cut({**doc, "data": 7}, labels, 14, "F")
+    cut = pf.parse_cut({**doc, "data": 4}, labels, 8, "F")
     assert cut.constraints == (
         ((0, (((0, 1), Fraction(-1)), ((2, 0), Fraction(1, 2)))),),
         ((1, (((0, 0), Fraction(3)),)),),
     )
-    assert cut.evaluate_exact([[2, 5]] * 7)[0] == [Fraction(-3)] + [Fraction(0)] * 8
+    assert cut.evaluate_exact([[2, 5]] * 4)[0] == [Fraction(-3)] + [Fraction(0)] * 8
 
 
 @pytest.mark.parametrize(
@@ -219,7 +221,7 @@ def test_a_constraint_that_degenerates_only_on_x_u_is_caught() -> None:
     }
     cut = pf.parse_cut(bad, labels, 7, "plane")
     assert "skipped" in pf.check_cut(cut, problem)  # rank 7 on P^8
-    with pytest.raises(SolverError, match=r"on X_\[u\] .* rank 6 < dim X_\[u\] = 7"):
+    with pytest.raises(SolverError, match=r"on X_\[u\] .* rank 6 < 7: some constraint"):
         pf.check_cut(cut, problem, plane)
 
 

@@ -117,6 +117,13 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         "truth on scenes), nullspace (eq. (26)) or elimination",
     )
     build.add_argument(
+        "--equations",
+        choices=("all", "minimal"),
+        default="all",
+        help="the equations of an elimination: all (default) or minimal (the fewest, of the "
+        "lowest degrees, with the same number of solutions over Z/p: smaller templates)",
+    )
+    build.add_argument(
         "--basis",
         default="solving-set",
         help="solving-set (default: actions t and 1/t, redundant sets) or standard (the "
@@ -301,6 +308,7 @@ def _build_and_report(args: argparse.Namespace, problem: Any, scene_spec: Any, s
         time_limit=args.time_limit,
         max_wrong_parity=1.0 if args.truth_only else 0.002,
         elimination=args.elimination,
+        equations=args.equations,
         scene_spec=scene_spec,
     )
     tpl.write(args.out)
@@ -312,6 +320,7 @@ def _build_and_report(args: argparse.Namespace, problem: Any, scene_spec: Any, s
         "template": list(tpl.shape),
         "basis": len(tpl.basis),
         "degree": problem.degree,
+        "solutions": tpl.problem.n_solutions,
         "pairs": problem.n_pairs if problem.cut is None else None,
         "data": problem.n_pairs if problem.cut is None else problem.cut.n_data,
         "unknowns": tpl.n,
@@ -331,14 +340,20 @@ def _build_and_report(args: argparse.Namespace, problem: Any, scene_spec: Any, s
         + f", {tpl.n} unknowns "
         f"({prov.get('formulation')})",
         f"template {tpl.shape[0]}×{tpl.shape[1]}, |B| = {len(tpl.basis)} for "
-        f"{problem.degree} solutions (tropdeg's degree), action {prov.get('action')}"
+        + (
+            f"{tpl.problem.n_solutions} solutions ({tpl.problem.n_rows} constraints for dim "
+            f"X_[u] = {problem.n_pairs}: X_[u] ∩ L over Z/p; deg X_[u] = {problem.degree})"
+            if tpl.problem.overdetermined
+            else f"{problem.degree} solutions (tropdeg's degree)"
+        )
+        + f", action {prov.get('action')}"
         + ("" if found is None else f"; truth found on {found:.1%} of scenes"),
         f"tried {len(tried)} templates; built in {seconds:.1f} s, written to {args.out}",
     ]
     if prov.get("saturated_count") is not None:
         lines.insert(
             2,
-            f"{prov['saturated_count']} of the {problem.degree} solutions are left after "
+            f"{prov['saturated_count']} of the {tpl.problem.n_solutions} solutions are left after "
             "saturating by the nonzero forms (over Z/p); the others are flagged spurious",
         )
     for t in tried:
@@ -400,7 +415,7 @@ def cmd_list(args: argparse.Namespace) -> int:
                 "model": s.model,
                 "description": s.description,
                 "template": list(tpl.shape) if tpl is not None else None,
-                "solutions": tpl.problem.degree if tpl is not None else None,
+                "solutions": tpl.problem.n_solutions if tpl is not None else None,
                 "basis": len(tpl.basis) if tpl is not None else None,
                 "formulation": _formulation(prov) if tpl is not None else None,
                 "found": scenes.get("found"),

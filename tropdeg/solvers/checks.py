@@ -28,7 +28,12 @@ __all__ = [
 def random_complex_constraints(
     problem: Problem, rng: np.random.Generator, batch: int
 ) -> np.ndarray:
-    """Random complex constraint matrices C (B, d, N+1): a generic L."""
+    """Random complex constraint matrices C (B, d, N+1): a generic L; for an overdetermined
+    cut, whose L no generic one is, the cut at random complex data."""
+    if problem.overdetermined:
+        assert problem.cut is not None
+        shape = (batch, problem.cut.n_data, len(problem.cut.entries))
+        return problem.cut.evaluate(rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
     d, width = problem.n_pairs, len(problem.variables)
     return rng.standard_normal((batch, d, width)) + 1j * rng.standard_normal((batch, d, width))
 
@@ -73,9 +78,37 @@ def self_check(tpl: Template, attempts: int = 3) -> bool:
             mn = mn * np.exp(-1j * np.angle(mn[:, :1]))
             dist = np.linalg.norm(mn[:, None, :] - mn[None, :, :], axis=-1)
         dist[np.diag_indices(len(mn))] = np.inf
-        if np.all(res < 1e-6) and dist.min() > 1e-6:
+        if np.all(res < 1e-6) and dist.min() > 1e-6 and _count_holds(tpl, c):
             return True
     return False
+
+
+def _count_holds(tpl: Template, c: np.ndarray) -> bool:
+    """For an overdetermined cut with a redundant solving set, whether exactly ``count`` of
+    its |B| points at the instance C are distinct points of X_[u] ∩ L (the online stage keeps
+    the ``count`` best; a file that understates the count would drop true solutions).  Every
+    point K Φ(t) is on L, so a small residual in I(X_[u]) makes it a solution."""
+    from tropdeg.solvers.online import Online
+
+    if not (tpl.problem.overdetermined and tpl.redundant):
+        return True
+    stage = Online(tpl)
+    stage.redundant = False  # all |B| points, unselected
+    with np.errstate(all="ignore"):
+        m, failed, kernel = stage.solve_constraints(c)
+        if failed[0]:
+            return False
+        m = refine(stage.evaluator, kernel, m, 2)
+        res = relative_residuals(tpl.problem, m, stage.residual_evaluator)[0]
+        good = m[0][np.isfinite(res) & (res < 1e-6)]
+        good = good / np.linalg.norm(good, axis=-1, keepdims=True)
+        good = good * np.exp(-1j * np.angle(good[:, :1]))
+    distinct = sum(
+        1
+        for i in range(len(good))
+        if all(np.linalg.norm(good[i] - good[j]) > 1e-6 for j in range(i))
+    )
+    return distinct == tpl.problem.n_solutions
 
 
 def require_self_check(tpl: Template, source: str) -> None:

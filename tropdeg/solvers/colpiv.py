@@ -112,7 +112,7 @@ class Permissible:
         self.index_p = {m: j for j, m in enumerate(self.permissible)}
         self.index_r = {m: j for j, m in enumerate(self.reducible)}
         self.lead = len(self.excessive) + len(self.reducible)
-        self.n_solutions = tpl.problem.degree
+        self.n_solutions = tpl.problem.n_solutions
         self.k = len(self.permissible) - self.n_solutions
         """|P| − N: the permissible columns that each instance makes reducible."""
 

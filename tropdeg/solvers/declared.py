@@ -215,8 +215,9 @@ class DeclaredSolver:
 
     @property
     def n_solutions(self) -> int:
-        """deg X_[u]: the points of X_[u] ∩ L, spurious ones included."""
-        return self.problem.degree
+        """The points of X_[u] ∩ L, spurious ones included: deg X_[u], or the count of an
+        overdetermined cut (:attr:`~tropdeg.solvers.problem.Problem.n_solutions`)."""
+        return self.problem.n_solutions
 
     def check_data(self, data: object, batch: bool = False) -> np.ndarray:
         """Data as a float array (n, e) (or (B, n, e)); a one-line SolverError otherwise."""
@@ -309,12 +310,14 @@ class DeclaredSolver:
 
 def truth_errors(scenes: DeclaredScenes, out: DeclaredBatch) -> np.ndarray:
     """Per scene, the projective distance sin∠(m, m_true) of the real, non-spurious point
-    nearest the truth (inf if there is none)."""
+    nearest the truth (inf if there is none): the norm of the part of m/‖m‖ orthogonal to
+    the unit truth, accurate to rounding (√(1 − cos²) would resolve nothing below 1e-8)."""
     m = out.m.real
+    truth = scenes.m / np.linalg.norm(scenes.m, axis=-1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         mn = m / np.linalg.norm(m, axis=-1, keepdims=True)
-        cos = np.abs(np.einsum("bsj,bj->bs", mn, scenes.m))
-        err = np.sqrt(np.maximum(0.0, 1.0 - cos**2))
+        dot = np.einsum("bsj,bj->bs", mn, truth)
+        err = np.linalg.norm(mn - dot[..., None] * truth[:, None, :], axis=-1)
     ok = out.real & ~out.spurious & ~out.failed[:, None] & np.isfinite(err)
     return np.where(ok, err, np.inf).min(axis=1)
 
@@ -328,7 +331,7 @@ def scene_accuracy(tpl: Template, scenes: DeclaredScenes, method: str | None = N
     out = solver.solve_batch(scenes.data, residuals=False)
     raw = truth_errors(scenes, solver.solve_batch(scenes.data, residuals=False, refine=0))
     refined = truth_errors(scenes, out)
-    wrong = (out.real.sum(axis=1) % 2 != tpl.problem.degree % 2) & ~out.failed
+    wrong = (out.real.sum(axis=1) % 2 != tpl.problem.n_solutions % 2) & ~out.failed
     return {
         "found": float(np.mean(refined < 1e-6)),
         "raw_found": float(np.mean(raw < 1e-6)),

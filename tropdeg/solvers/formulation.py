@@ -11,7 +11,7 @@ are the points of X_[u] ∩ L:
   the unknowns are the k − 1 = codim X_[u] coordinates γ.
 * ``elimination`` ("linearization via lifting", Kukelova–Kileel–Sturmfels–Pajdla, *A clever
   elimination strategy for efficient minimal solvers*, CVPR 2017): choose a chart entry c
-  (x_c = 1) and a set Z of as many coordinates as there are data, whose columns C_Z are
+  (x_c = 1) and a set Z of as many coordinates as C has rows, whose columns C_Z are
   invertible for generic data; keep the others, M.  Every kept coordinate is a monomial
   x_e λ^α in the unknowns t = (x_e for the entries e ≠ c of M; λ_1, …, λ_r), and the
   eliminated ones are linear in them: m_Z = −C_Z⁻¹ C_M m_M.  So T = [−C_Z⁻¹ C_M ; I] and
@@ -23,7 +23,7 @@ are the points of X_[u] ∩ L:
   published solvers' small templates come from.
 
 :func:`candidates` enumerates the elimination formulations of a problem (every chart and set
-of kept entries that leaves as many eliminated coordinates as data), fewest unknowns first;
+of kept entries that leaves as many eliminated coordinates as rows of C), fewest unknowns first;
 the generator (:mod:`tropdeg.solvers.generator`) builds a template for each promising one and
 keeps the best.  A :class:`Formulation` is data: it is stored in the template file.
 """
@@ -53,7 +53,7 @@ class Formulation:
 
     ``kept`` lists the columns of T in the order of Φ, the chart (Φ = 1) last; for
     ``elimination`` they are coordinates of P^N and ``eliminated`` the others (as many as
-    data), for ``nullspace`` ``kept`` is ``range(k)`` (the columns of K) and ``eliminated``
+    rows of C), for ``nullspace`` ``kept`` is ``range(k)`` (the columns of K) and ``eliminated``
     empty.  ``exponents[l]`` is β_l, the exponent vector of Φ_l in ``unknowns``, for every
     kept column but the chart.
     """
@@ -109,14 +109,16 @@ class Formulation:
         if self.kind == "nullspace":
             if self.eliminated or self.kept != tuple(range(n + 1)):
                 return "a nullspace formulation keeps the columns of K"
+            if problem.overdetermined:
+                return "an overdetermined cut has elimination formulations only"
             if n != problem.n_unknowns:
                 return f"{n} unknowns γ for codim X_[u] = {problem.n_unknowns}"
             return ""
         cols = (*self.kept, *self.eliminated)
         if sorted(cols) != list(range(width)):
             return "kept and eliminated coordinates do not partition the coordinates"
-        if len(self.eliminated) != problem.n_pairs:
-            return f"{len(self.eliminated)} eliminated coordinates for {problem.n_pairs} data"
+        if len(self.eliminated) != problem.n_rows:
+            return f"{len(self.eliminated)} eliminated coordinates for {problem.n_rows} constraints"
         return ""
 
     def kernel_mod_p(self, c: np.ndarray, p: int) -> np.ndarray | None:
@@ -166,7 +168,13 @@ class Formulation:
 
 
 def nullspace(problem: Problem) -> Formulation:
-    """Eq. (26): m = K (γ_1, …, γ_n, 1), the unknowns γ."""
+    """Eq. (26): m = K (γ_1, …, γ_n, 1), the unknowns γ (a square cut: K has codim X_[u] + 1
+    columns)."""
+    if problem.overdetermined:
+        raise SolverError(
+            f"{problem.name}: its cut is overdetermined ({problem.n_rows} constraints for dim "
+            f"X_[u] = {problem.n_pairs}); use an elimination formulation"
+        )
     n = problem.n_unknowns
     eye = tuple(tuple(int(i == j) for j in range(n)) for i in range(n))
     return Formulation(
@@ -196,11 +204,11 @@ def candidates(problem: Problem) -> list[Formulation]:
 
     A chart c is an entry with its undistorted coordinate; the kept entries S ∌ c; the
     eliminated set Z holds every coordinate of the entries outside S ∪ {c} and, to make
-    |Z| the number of data, distorted coordinates of S ∪ {c}.  Sorted by the number of
+    |Z| the number of rows of C, distorted coordinates of S ∪ {c}.  Sorted by the number of
     unknowns, then by the total degree of Φ (a low-degree lifting gives low-degree
     equations), then by the number of kept coordinates.
     """
-    d = problem.n_pairs
+    d = problem.n_rows
     coords = problem.coordinates
     entries = sorted({_entry(problem, j) for j in range(len(coords))})
     by_entry = {e: [j for j in range(len(coords)) if _entry(problem, j) == e] for e in entries}

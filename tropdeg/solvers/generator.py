@@ -66,7 +66,7 @@ def scene_accuracy(tpl: Any, sc: Any, method: str | None = None) -> dict[str, fl
         out = solver.solve_batch(sc.pairs, residuals=False)
         refined = truth_errors(tpl.problem, sc, out)
         n_real = out.real.sum(axis=1)
-        wrong = (n_real % 2 != tpl.problem.degree % 2) & ~out.failed
+        wrong = (n_real % 2 != tpl.problem.n_solutions % 2) & ~out.failed
         raw = truth_error_parts(
             tpl.problem, sc, solver.solve_batch(sc.pairs, residuals=False, refine=0)
         )
@@ -119,14 +119,14 @@ def _solving_set_templates(
             continue
         deadline = time.monotonic() + budget
         out: list[dict[str, Any]] = []
-        small = mc.shrink_basis(mac, action, n, problem.degree, deadline)
+        small = mc.shrink_basis(mac, action, n, problem.n_solutions, deadline)
         for within in (None, small):
-            states = mc.removal_sequence(mac, action, n, problem.degree, deadline, within)
+            states = mc.removal_sequence(mac, action, n, problem.n_solutions, deadline, within)
             if not states:
                 continue
 
             make = functools.partial(
-                _result, mac, action, formulation, gens, problem.degree, d, within, deadline
+                _result, mac, action, formulation, gens, problem.n_solutions, d, within, deadline
             )
             res = make(states[-1], tall=False)
             if accuracy is not None and accept is not None and res is not None:
@@ -233,13 +233,13 @@ def _formulations(problem: Problem, choice: Any, p: int, limit: int) -> list[Any
         raise SolverError(
             f"unknown formulation {choice!r}; choose one of {', '.join(FORMULATIONS)}"
         )
-    out = [] if choice == "elimination" else [fm.nullspace(problem)]
+    out = [] if choice == "elimination" or problem.overdetermined else [fm.nullspace(problem)]
     if choice == "nullspace" or not problem.parameters:
         return out
     found = fm.candidates(problem)
     profiles: dict[Any, Any] = {}
     for f in found:
-        if f.n > found[0].n or f.n >= problem.n_unknowns:
+        if f.n > found[0].n or (f.n >= problem.n_unknowns and not problem.overdetermined):
             break
         system = fm.system_mod_p(problem, f, p, np.random.default_rng(1))
         key = tuple(sorted((max(sum(e) for e in q), len(q)) for _, q in system))
@@ -297,7 +297,8 @@ def build_template(
     ``min_found`` of them (``scenes`` scenes) and the median log10 error of the raw solver
     is at most ``max_raw_median``, and at most ``max_wrong_parity`` of them have a number of
     real solutions of the wrong parity (a real solution lost).  Of those the one of least
-    estimated cost online (:func:`tropdeg.solvers.macaulay.cost`) is returned; the
+    estimated cost online (:func:`tropdeg.solvers.macaulay.cost`) is returned (of equal
+    cost, the one that finds the truth on most scenes, then the most accurate raw); the
     provenance lists every template tried, with its size, stability and time.
     """
     from tropdeg.solvers.scenes import two_view
@@ -327,6 +328,14 @@ def build_template(
 
         provenance = {**tpl.provenance, "saturated_count": saturated}
         return replace(tpl, provenance=provenance, checksum="").sealed()
+    if problem.overdetermined:
+        if basis == "standard" or formulation == "nullspace":
+            raise SolverError(
+                f"{problem.name}: its cut is overdetermined ({problem.n_rows} constraints for "
+                f"dim X_[u] = {problem.n_pairs}); the nullspace formulation and the standard "
+                "basis need a square one: use --formulation elimination"
+            )
+        problem = _with_count(problem, p, seed, say)
     drawn: Any
     if problem.cut is not None:
         from tropdeg.solvers.declared import draw_scenes
@@ -344,7 +353,7 @@ def build_template(
         drawn, min_found, max_raw_median, max_wrong_parity,
         math.inf if time_limit is None else t0 + time_limit,
     )  # fmt: skip
-    if formulation in ("auto", "nullspace"):
+    if formulation in ("auto", "nullspace") and not problem.overdetermined:
         search.standard()  # the paper's construction first: quick, and one to fall back on
     forms = _formulations(problem, formulation, p, limit)
     for form in forms:
@@ -361,7 +370,11 @@ def build_template(
             else ""
         )
         raise SolverError(f"{problem.name}: no template is numerically stable{hint}")
-    _, _, entry, make = min(search.candidates, key=lambda c: (c[0], c[1]))
+    # the least cost; of equal cost, the one that finds the truth most often, then the
+    # most accurate before refinement
+    _, _, entry, make = min(
+        search.candidates, key=lambda c: (c[0], c[1], -c[2]["found"], c[2]["raw_median"])
+    )
     provenance = {
         "generator_version": GENERATOR_VERSION,
         "prime": p,
@@ -369,6 +382,7 @@ def build_template(
         "model": problem.model,
         "config": problem.config,
         "degree_tropdeg": problem.degree,
+        **({"count_mod_p": problem.count} if problem.overdetermined else {}),
         "formulation": entry["formulation"],
         "action": entry["action"],
         "min_stability": min_stability,
@@ -390,6 +404,30 @@ def build_template(
     return make(provenance)
 
 
+def _with_count(problem: Problem, p: int, seed: int, say: Callable[[str], None]) -> Problem:
+    """``problem`` with the count of its overdetermined cut: the points of X_[u] ∩ L over
+    Z/p (:func:`~tropdeg.solvers.modp.cut_count`) at two independent random instances,
+    which must agree and be finite (a one-line SolverError otherwise)."""
+    from dataclasses import replace
+
+    from tropdeg.solvers.modp import cut_count
+
+    counts = [cut_count(problem, p, np.random.default_rng(seed + k)) for k in (5, 6)]
+    if counts[0] is None or counts[0] != counts[1] or counts[0] < 1:
+        shown = ", ".join("not finite" if c is None else str(c) for c in counts)
+        raise SolverError(
+            f"{problem.name}: its {problem.n_rows} constraints cut X_[u] in {shown} points at "
+            f"two random instances over Z/{p}; an overdetermined cut must cut the same "
+            "finite, nonempty set for all data: check the extra constraints"
+        )
+    say(
+        f"{problem.name}: {problem.n_rows} constraints for dim X_[u] = {problem.n_pairs} "
+        f"(overdetermined): X_[u] ∩ L has {counts[0]} points over Z/{p} at two random "
+        f"instances, of deg X_[u] = {problem.degree}"
+    )
+    return replace(problem, count=counts[0])
+
+
 def _saturated(problem: Problem, p: int, seed: int, say: Callable[[str], None]) -> int | None:
     """For a declared problem with ``nonzero`` forms, the count of its saturation over Z/p
     (:func:`~tropdeg.solvers.modp.saturated_count`), reported beside tropdeg's degree: the
@@ -400,7 +438,7 @@ def _saturated(problem: Problem, p: int, seed: int, say: Callable[[str], None]) 
 
     count = saturated_count(problem, p, np.random.default_rng(seed + 3))
     say(
-        f"{problem.name}: {count} of the {problem.degree} points of X_[u] ∩ L are left after "
+        f"{problem.name}: {count} of the {problem.n_solutions} points of X_[u] ∩ L are left after "
         "saturating by the nonzero forms (over Z/p); the others are flagged spurious online"
     )
     return count
@@ -540,17 +578,19 @@ class _Search:
         system = fm.system_mod_p(problem, form, p, np.random.default_rng(self.seed))
         count = len(standard_monomials([q for _, q in system], form.n, p))
         self.say(f"{problem.name}: {desc}; {len(system)} equations, {count} solutions over Z/{p}")
-        if count != problem.degree:
-            why = (
-                f"{problem.name}: the {desc} has {count} solutions over Z/{p} but tropdeg's "
-                f"degree of X_[u] is {problem.degree}"
+        if count != problem.n_solutions:
+            expected = (
+                f"X_[u] ∩ L has {problem.count} points over Z/{p} (Macaulay2 in P^N)"
+                if problem.overdetermined
+                else f"tropdeg's degree of X_[u] is {problem.degree}"
             )
+            why = f"{problem.name}: the {desc} has {count} solutions over Z/{p} but {expected}"
             if forced:
                 raise SolverError(why)
             self.tried.append({"formulation": desc, "error": why})
             return
         if form.kind == "elimination" and equations == "minimal":
-            system = minimal_system(system, form.n, p, problem.degree, self.say)
+            system = minimal_system(system, form.n, p, problem.n_solutions, self.say)
         if actions is not None:
             groups = [_actions(form, actions)]
         else:

@@ -23,6 +23,7 @@ from tropdeg.solvers.problem import DataCut, Problem
 __all__ = [
     "PRIME",
     "constraint_matrix_mod_p",
+    "cut_count",
     "minimal_system",
     "pivot_columns",
     "random_instance_mod_p",
@@ -161,39 +162,68 @@ def _instance(
     return data, kernel, polys
 
 
-def saturated_count(problem: Problem, p: int, rng: np.random.Generator) -> int | None:
-    """The number of solutions of one random instance over Z/p after saturating by the
-    problem's ``nonzero`` forms (a declared problem; Macaulay2): the points of X_[u] ∩ L where
-    no form vanishes on any datum, with multiplicity (P4Pfr: 16 of deg X_[u] = 80).  None if
-    the problem declares no forms or the saturation is not zero-dimensional."""
+def cut_count(
+    problem: Problem, p: int, rng: np.random.Generator, saturate: bool = False
+) -> int | None:
+    """The number of points of X_[u] ∩ L for one random instance over Z/p (with
+    multiplicity): the degree of I(X_[u]) + ⟨C m⟩ in the coordinates m of P^N (Macaulay2),
+    chart-free and independent of any formulation.  With ``saturate``, of its saturation by
+    the product of the problem's ``nonzero`` forms at the data: the points where no form
+    vanishes on any datum (P4Pfr's two-row cut: 16 of deg X_[u] = 80).  None if the set is
+    not finite (the affine cone has dimension above 1), or with ``saturate`` for a problem
+    that declares no forms.
+
+    This is the count of an overdetermined cut (:class:`~tropdeg.solvers.problem.Problem`),
+    and the second method beside a formulation's count in its unknowns.
+    """
+    from fractions import Fraction
+
     from tropdeg.backends import macaulay2
 
-    if problem.nonzero is None:
+    if saturate and problem.nonzero is None:
         return None
-    n = problem.n_unknowns
-    data, kernel, polys = _instance(problem, p, rng)
-    rows = problem.nonzero.evaluate_mod_p(data, p)
-    forms = []
-    for row in rows:
-        coef = [
-            sum(int(row[j]) * int(kernel[j, a]) for j in range(len(row))) % p for a in range(n + 1)
-        ]
-        form = {tuple(int(i == a) for i in range(n)): c for a, c in enumerate(coef[:n]) if c}
-        if coef[n]:
-            form[(0,) * n] = coef[n]
-        forms.append(form)
-    if any(not f for f in forms):
-        return None  # a form that vanishes identically on L: nothing survives
+    cut, width = problem_cut(problem), len(problem.variables)
+    data = rng.integers(0, p, size=(cut.n_data, len(cut.entries)))
+
+    def residue(c: Fraction) -> int:
+        return int(c.numerator) * pow(int(c.denominator), -1, p) % p
+
+    def poly(terms: Sequence[tuple[int, Mono]]) -> str:
+        out = []
+        for c, e in terms:
+            if c % p:
+                out.append("*".join([str(c % p)] + [f"m_{j}^{a}" for j, a in enumerate(e) if a]))
+        return " + ".join(out) if out else "0"
+
+    def linear(row: np.ndarray) -> str:
+        unit = [tuple(int(i == j) for i in range(width)) for j in range(width)]
+        return poly([(int(c), unit[j]) for j, c in enumerate(row)])
+
+    gens = [poly([(residue(Fraction(c)), e) for c, e in g]) for g in problem.generators]
+    rows = [linear(r) for r in cut.evaluate_mod_p(data, p)]
     lines = [
-        f"R = ZZ/{int(p)}[g_0..g_{n - 1}, MonomialOrder => GRevLex];",
-        "I = ideal(" + ", ".join(_m2_poly(q, n) for q in polys) + ");",
-        "S = saturate(I, " + "*".join(f"({_m2_poly(f, n)})" for f in forms) + ");",
-        'if dim S != 0 then (print "TROPDEG_SATURATED dim=positive"; exit 0);',
-        'print("TROPDEG_SATURATED dim=0 count=" | toString(numColumns basis(R/S)));',
+        f"R = ZZ/{int(p)}[m_0..m_{width - 1}, MonomialOrder => GRevLex];",
+        "J = ideal(" + ", ".join(gens) + ") + ideal(" + ", ".join(rows) + ");",
     ]
-    run = macaulay2.run_script("\n".join(lines), timeout=600, name="solver-saturate")
-    fields = macaulay2.parse_marked(run, "TROPDEG_SATURATED")
-    return int(fields["count"]) if fields.get("dim") == "0" else None
+    if saturate:
+        assert problem.nonzero is not None
+        forms = [linear(r) for r in problem.nonzero.evaluate_mod_p(data, p)]
+        if any(f == "0" for f in forms):
+            return None  # a form that vanishes identically on L: nothing survives
+        lines.append("J = saturate(J, " + "*".join(f"({f})" for f in forms) + ");")
+    lines.append('print("TROPDEG_CUT dim=" | toString(dim J) | " count=" | toString(degree J));')
+    run = macaulay2.run_script("\n".join(lines), timeout=600, name="solver-cut-count")
+    fields = macaulay2.parse_marked(run, "TROPDEG_CUT")
+    dim = int(fields["dim"])
+    if dim > 1:
+        return None
+    return 0 if dim < 1 else int(fields["count"])
+
+
+def saturated_count(problem: Problem, p: int, rng: np.random.Generator) -> int | None:
+    """The points of one random instance over Z/p left after saturating by the problem's
+    ``nonzero`` forms (:func:`cut_count` with ``saturate``): P4Pfr's 16 of deg X_[u] = 80."""
+    return cut_count(problem, p, rng, saturate=True)
 
 
 # --------------------------------------------------------------------------------------------

@@ -307,7 +307,7 @@ class Online:
         with np.errstate(all="ignore"):
             res = relative_residuals(self.problem, m, self.residual_evaluator)
         res = np.where(np.isfinite(res), res, np.inf)
-        order = np.argsort(res, axis=1, kind="stable")[:, : self.problem.degree]
+        order = np.argsort(res, axis=1, kind="stable")[:, : self.problem.n_solutions]
         return np.take_along_axis(m, order[..., None], axis=1)
 
     def _filled(self, kernel: np.ndarray) -> np.ndarray:

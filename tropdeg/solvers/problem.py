@@ -257,6 +257,15 @@ class Problem:
     solution (``nonzero``, evaluated on the data like a cut: a point of X_[u] ∩ L where one
     vanishes is spurious, such as P4Pfr's points at depth 0) and what a solution reports
     (``reads``).
+
+    A declared cut may have more rows than dim X_[u] (*overdetermined*: constraints that
+    hold at every true solution but are not implied by the others off X_[u], such as
+    P4Pfr's λ-free row of the cross product).  Then X_[u] ∩ L is not the intersection with
+    a generic L of complementary dimension and deg X_[u] does not count it: ``count`` is
+    its number of points, found over Z/p by Macaulay2 in the coordinates of P^N
+    (:func:`tropdeg.solvers.modp.cut_count`, two independent random instances) when the
+    template is built, and :attr:`n_solutions` is ``count``; for a square cut ``count`` is
+    None and the solutions are deg X_[u].
     """
 
     name: str
@@ -273,6 +282,23 @@ class Problem:
     cut: DataCut | None = None
     nonzero: DataCut | None = None
     reads: Reads | None = None
+    count: int | None = None
+
+    @property
+    def n_rows(self) -> int:
+        """The rows of C: the cut's (at least dim X_[u]), or dim X_[u] for two views."""
+        return self.n_pairs if self.cut is None else self.cut.n_rows
+
+    @property
+    def overdetermined(self) -> bool:
+        """Whether the data cut more rows than dim X_[u] (class docstring)."""
+        return self.n_rows > self.n_pairs
+
+    @property
+    def n_solutions(self) -> int:
+        """The number of points of X_[u] ∩ L: ``count`` for an overdetermined cut, else
+        deg X_[u] (Section 2)."""
+        return self.degree if self.count is None else self.count
 
     @property
     def camera(self) -> Camera:

@@ -112,11 +112,18 @@ def parse_cut(
         raise SolverError(
             f'{where}: "constraints" must be a list of objects, coordinate → coefficient'
         )
-    if count * len(constraints) != dim:
+    n_rows = count * len(constraints)
+    if n_rows < dim:
         raise SolverError(
-            f"{where}: {count} data × {len(constraints)} constraints = "
-            f"{count * len(constraints)}, but dim X_[u] = {dim}; give as many data as make "
-            f"data × constraints = {dim}"
+            f"{where}: {count} data × {len(constraints)} constraints = {n_rows}, but dim X_[u] "
+            f"= {dim}; give as many data as make data × constraints = {dim}"
+        )
+    if n_rows >= len(labels):
+        raise SolverError(
+            f"{where}: {count} data × {len(constraints)} constraints = {n_rows} on "
+            f"P^{len(labels) - 1} leave no point; give as many data as make data × "
+            f"constraints = dim X_[u] = {dim} (more, below {len(labels)}, for an "
+            "overdetermined cut)"
         )
     index = {label: j for j, label in enumerate(labels)}
     rows = []
@@ -321,7 +328,9 @@ def check_cut(cut: DataCut, problem: Problem, model: Any = None, seed: int = 0) 
     X_[u], a necessary condition for a finite X_[u] ∩ L.  Returns what was checked.
     """
     where = f"problem {problem.name!r}"
-    if cut.n_rows != problem.n_pairs or cut.n_coordinates != len(problem.variables):
+    if not problem.n_pairs <= cut.n_rows < len(problem.variables) or cut.n_coordinates != len(
+        problem.variables
+    ):
         raise SolverError(
             f"{where}: the cut gives {cut.n_rows} constraints on {cut.n_coordinates} "
             f"coordinates; X_[u] has dimension {problem.n_pairs} in P^{len(problem.variables) - 1}"
@@ -357,7 +366,7 @@ def check_cut(cut: DataCut, problem: Problem, model: Any = None, seed: int = 0) 
     else:
         raise SolverError(
             f"{where}: on X_[u] (points from the model's parametrization) the constraints of "
-            f"random data have rank {rank} < dim X_[u] = {cut.n_rows}: some constraint "
+            f"random data have rank {rank} < {cut.n_rows}: some constraint "
             "vanishes on X_[u] or is a combination of the others there; the data cut no "
             "finite X_[u] ∩ L"
         )

@@ -292,7 +292,7 @@ class Solver:
     def n_solutions(self) -> int:
         """deg X_[u]: the number of complex solutions (|B| for a solving set that is a
         basis; a redundant one has more monomials than solutions)."""
-        return self.problem.degree
+        return self.problem.n_solutions
 
     def __repr__(self) -> str:
         t = self.template

@@ -155,6 +155,8 @@ def _problem_to_json(p: Problem) -> dict[str, Any]:
             "nonzero": _cut_to_json(p.nonzero),
             "reads": _reads_to_json(p.reads),
         }
+    if p.count is not None:  # an overdetermined cut (Problem)
+        out["count"] = p.count
     return out
 
 
@@ -198,6 +200,7 @@ def _problem_from_json(d: dict[str, Any]) -> Problem:
         cut=_cut_from_json(d.get("cut")),
         nonzero=_cut_from_json(d.get("nonzero")),
         reads=_reads_from_json(d.get("reads")),
+        count=None if d.get("count") is None else _int(d["count"]),
     )
 
 
@@ -264,7 +267,7 @@ class Template:
     @property
     def redundant(self) -> bool:
         """Whether |B| exceeds deg X_[u] (spurious eigenvectors are dropped by residual)."""
-        return len(self.basis) > self.problem.degree
+        return len(self.basis) > self.problem.n_solutions
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -387,11 +390,20 @@ def _declared_structure(p: Problem) -> str:
     assert cut is not None
     if p.two_view is not None:
         return "a declared problem has a cut, not a camera"
-    if cut.n_coordinates != width or cut.n_rows != p.n_pairs:
+    if cut.n_coordinates != width or cut.n_rows < p.n_pairs or cut.n_rows >= width:
         return (
             f"the cut gives {cut.n_rows} constraints on {cut.n_coordinates} coordinates for "
             f"dim X_[u] = {p.n_pairs} on {width}"
         )
+    if (p.count is None) == p.overdetermined:
+        return (
+            "an overdetermined cut needs its count of solutions, and only it has one"
+            if p.count is None
+            else "a square cut's solutions are deg X_[u]; it has no count"
+        )
+    if p.count is not None and not 1 <= p.count <= p.degree:
+        return f"{p.count} solutions of an overdetermined cut, not 1 to deg X_[u] = {p.degree}"
+
     if p.nonzero is not None and (
         p.nonzero.n_coordinates != width
         or p.nonzero.n_data != cut.n_data
@@ -454,6 +466,8 @@ def structure_problem(tpl: Template) -> str:
         cam = p.two_view
         if cam is None:
             return "a problem without a cut needs a camera"
+        if p.count is not None:
+            return "a two-view problem's solutions are deg X_[u]; it has no count"
         if cam.focal not in ("", "left", "right", "both"):
             return f"unknown focal-length convention {cam.focal!r}"
         if any(not 0 <= i < params for i in (*cam.left_params, *cam.right_params)):
@@ -491,8 +505,10 @@ def structure_problem(tpl: Template) -> str:
         return f"the action's sign is {tpl.sign}, not 1 or -1"
     if tpl.elimination not in ("lu", "colpiv"):
         return f"unknown elimination {tpl.elimination[:40]!r}, not lu or colpiv"
-    if not tpl.reducible or not p.degree <= len(tpl.basis) <= MAX_BASIS:
-        return f"|B| = {len(tpl.basis)} and |R| = {len(tpl.reducible)} for degree {p.degree}"
+    if not tpl.reducible or not p.n_solutions <= len(tpl.basis) <= MAX_BASIS:
+        return (
+            f"|B| = {len(tpl.basis)} and |R| = {len(tpl.reducible)} for {p.n_solutions} solutions"
+        )
     if not tpl.rows:
         return "the template has no rows"
     degree = [sum(g[0][1]) for g in p.generators]
