@@ -5,9 +5,11 @@ X: camera matrices P = diag(f, f, 1)[R | t] in P^11 (the rows of the left 3x3 bl
 orthogonal, the first two of equal length); u: the division model on the first two rows.
 tropdeg gives dim and degree (gfan, then the engine); one random instance over Z/p, in
 Macaulay2 through tropdeg's serializer, gives the number of points of X_[u] ∩ L for L cut by
-data, and of the saturation by the depths P3·Y_d.  Seeded; needs gfan and Macaulay2.
+data by the first two rows of the cross product, of its saturation by the depths P3·Y_d,
+and of the cut by all three rows (the λ-free third added: the problem file's overdetermined
+cut).  Seeded; needs gfan and Macaulay2.
 
-    python scripts/count_p4pfr.py            # deg X 16, deg X_[u] 80, cut 80, saturated 16
+    python scripts/count_p4pfr.py    # deg X 16, deg X_[u] 80, cut 80, saturated 16, 3 rows 16
 """
 
 from __future__ import annotations
@@ -55,15 +57,17 @@ def main(argv: list[str] | None = None) -> int:
             out[tuple(e)] = c % p
         return out
 
-    cut, depths = [], []
+    cut, depths, third = [], [], []
     for _ in range(4):  # one datum: an image point (u, v) and a 3D point Y, random mod p
         u, v, *xyz = (rnd.randrange(1, p) for _ in range(5))
         y, r2 = [*xyz, 1], u * u + v * v
-        first, second = {}, {}  # v P3.Y - w P2.Y and w P1.Y - u P3.Y, w = 1 + l r2
+        first, second, free = {}, {}, {}  # v P3.Y - w P2.Y, w P1.Y - u P3.Y (w = 1 + l r2)
         for j in range(4):
             first |= {f"p3{j + 1}": v * y[j], f"p2{j + 1}": -y[j], f"p2{j + 1}*l": -r2 * y[j]}
             second |= {f"p1{j + 1}": y[j], f"p1{j + 1}*l": r2 * y[j], f"p3{j + 1}": -u * y[j]}
+            free |= {f"p2{j + 1}": u * y[j], f"p1{j + 1}": -v * y[j]}  # u P2.Y - v P1.Y
         cut += [linear(first), linear(second)]
+        third.append(linear(free))
         depths.append(linear({f"p3{j + 1}": y[j] for j in range(4)}))
     names = [f"x{k}" for k in range(width)]
     gens = macaulay2.parse_polynomials(ideal.generators, ideal.variables, names)
@@ -74,16 +78,19 @@ def main(argv: list[str] | None = None) -> int:
         f"I = ideal {{{', '.join(gens)}}};\n"
         f"J = I + ideal {{{', '.join(rows)}}};\n"
         f"S = saturate(J, ideal({depth}));\n"
+        f"T = J + ideal {{{', '.join(macaulay2.polynomials(third, names))}}};\n"
         'print("TROPDEG_COUNT cut=" | toString(degree J) | " dim=" | toString(dim J) | '
-        '" saturated=" | toString(degree S));\n'
+        '" saturated=" | toString(degree S) | " three=" | toString(degree T) | '
+        '" threedim=" | toString(dim T));\n'
     )
     run = macaulay2.run_script(script, timeout=1800, name="count_p4pfr")
     found = macaulay2.parse_marked(run, "TROPDEG_COUNT")
     assert found["dim"] == "1", found  # affine dimension 1: finitely many points of P^19
-    cut_count, saturated = int(found["cut"]), int(found["saturated"])
+    assert found["threedim"] == "1", found
+    cut_count, saturated, three = int(found["cut"]), int(found["saturated"]), int(found["three"])
     print(f"4 correspondences over Z/{p} (seed {args.seed}): {cut_count} points; "
           f"saturated by the depths: {saturated}; spurious {cut_count - saturated} "
-          f"= 4 x deg X = {4 * plain.degree}")  # fmt: skip
+          f"= 4 x deg X = {4 * plain.degree}; with the third rows: {three}")  # fmt: skip
     return 0
 
 

@@ -20,7 +20,10 @@ multiplies the first two rows by {1, l}, so X_[u] ⊂ P^19 (docs/problems.md).
   its 3×4 "matrix", and the parametrisation P = [diag(f, f, 1) R(q) | (f t1, f t2, t3)] with
   R(q) = |q|^2 times the rotation of the quaternion q = (a, b, c, d).
 * ``examples/p4pfr_problem.json``: u; one datum (u, v, y1, y2, y3), an image point and a 3D
-  point, with two constraints, two rows of (u, v, w) × P (Y, 1) = 0; 4 data; the depth
+  point, with the three rows of (u, v, w) × P (Y, 1) = 0 as its constraints; 4 data, so 12
+  constraints for dim X_[u] = 8: an overdetermined cut.  The first two rows alone cut
+  deg X_[u] = 80 points, 64 of them at depth 0 (w = 0 there, and the third row, λ-free, is
+  u·row1 − v·row2 divided by w); all three cut the 16 true ones; the depth
   P3·(Y, 1) as the form that vanishes at no true solution; the reads P, f² =
   (p11² + p12² + p13²)/(p31² + p32² + p33²) and l; and the scenes: a free image point
   (u, v) at depth s, Y = M⁻¹(s (u, v, w) − p4), rational in the parameters, so that the
@@ -85,6 +88,8 @@ def problem() -> dict[str, object]:
     second = {f"p1{j}": Y[j - 1] for j in (1, 2, 3, 4)}  # w P1.Y - u P3.Y
     second |= {f"p1{j}*l": f"{R2}*{Y[j - 1]}" for j in (1, 2, 3, 4)}
     second |= {f"p3{j}": f"-u*{Y[j - 1]}" for j in (1, 2, 3, 4)}
+    third = {f"p2{j}": f"u*{Y[j - 1]}" for j in (1, 2, 3, 4)}  # u P2.Y - v P1.Y, λ-free
+    third |= {f"p1{j}": f"-v*{Y[j - 1]}" for j in (1, 2, 3, 4)}
     # Y = M^-1 (s (u, v, w) - p4), M = diag(f, f, 1) |q|^2 R: M^-1 = R^T diag(1/f, 1/f, 1)/|q|^4
     z = ["(s*u-f*t1)", "(s*v-f*t2)", f"f*(s*(1+l*{R2})-t3)"]
     den = "f*(a^2+b^2+c^2+d^2)^2"
@@ -105,7 +110,7 @@ def problem() -> dict[str, object]:
             "sets": {v: [[0], [1]] for v in VARIABLES[:8]},
         },
         "datum": ["u", "v", "y1", "y2", "y3"],
-        "constraints": [first, second],
+        "constraints": [first, second, third],
         "data": 4,
         "nonzero": [{f"p3{j}": Y[j - 1] for j in (1, 2, 3, 4)}],
         "read": {

@@ -167,6 +167,20 @@ def check_colpiv(out: str, tmp: Path) -> None:
     assert json.loads((tmp / "counts.json").read_text())  # msolve's count, kept
 
 
+def check_declared(out: str, tmp: Path) -> None:
+    rows = _rows(
+        rf"^(P4Pfr|F \(declared, a \.\.\. i\))\s+(\d+)×(\d+)\s+(\d+)\s+{N}%\s+{N}%\s+{N}\s+"
+        rf"{N}%\s+{N} ms\s+{N} ms\s+{N}$",
+        out,
+        2,
+    )
+    for name, _, _, basis, found, *_ in rows:
+        assert int(basis) == {"P4Pfr": 16}.get(name, 3)  # the cut's count; deg V(det) = 3
+        assert 0 <= _float(found) <= 100
+    for row in rows:
+        _positive(*row[-3:])
+
+
 def check_sweep(out: str, tmp: Path) -> None:
     assert _rows(r"^(5) configurations \(seed 2026, exponents <= 3,", out, 1)
     assert _rows(r"^internal errors: (0)$", out, 1)
@@ -253,6 +267,11 @@ SMOKE: dict[str, tuple[list[str], list[pytest.MarkDecorator], Callable[[str, Pat
         ],
         [pytest.mark.msolve],
         check_colpiv,
+    ),
+    "declared.py": (
+        ["--scenes", "20", "--calls", "3"],
+        [pytest.mark.gfan, pytest.mark.macaulay2],
+        check_declared,
     ),
     "sweep.py": (
         ["--count", "5", "--models", "F,E", "--max-exponent", "3", "--check-every", "1"],

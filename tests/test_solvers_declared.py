@@ -143,15 +143,24 @@ def test_a_declared_template_round_trips_and_a_forged_one_is_refused(
 # ---- P4Pfr: absolute pose with f and λ, not two-view --------------------------------------
 
 
+def _p4pfr_two_rows() -> pf.ProblemSpec:
+    """P4Pfr with the first two rows of the cross product only: 8 constraints, dim X_[u]."""
+    doc = json.loads(P4PFR_PROBLEM.read_text())
+    doc["constraints"] = doc["constraints"][:2]
+    return pf.parse_problem(doc, resolve_model(str(P4PFR)))
+
+
 @pytest.mark.slow
 @pytest.mark.macaulay2
-def test_p4pfr_from_its_files_has_degree_80_and_80_solutions_over_z_p() -> None:
-    """deg X_[u] = 80 (dim 8) from tropdeg; the generator's random instance over Z/p
-    through the declared cut has 80 standard monomials, tropdeg's degree, and 16 after the
-    saturation by the depth forms (64 are spurious, at depth 0: docs/problems.md); the
-    scenes drawn by the file lie on the cut."""
+def test_p4pfr_from_its_files_has_degree_80_and_16_solutions() -> None:
+    """deg X_[u] = 80 (dim 8) from tropdeg.  The first two rows of the cross product (8
+    constraints, a square cut) cut 80 points over Z/p, counted twice: the standard monomials
+    of eq. (26)'s system in γ and Macaulay2's degree in P^19; 16 of them are left after
+    saturating by the depths (64 are at depth 0, 4 × deg X).  The file's three rows (12, an
+    overdetermined cut) cut exactly those 16; the scenes drawn by the file lie on the cut."""
     from tropdeg.solvers.modp import (
         PRIME,
+        cut_count,
         random_instance_mod_p,
         saturated_count,
         standard_monomials,
@@ -159,20 +168,101 @@ def test_p4pfr_from_its_files_has_degree_80_and_80_solutions_over_z_p() -> None:
 
     spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
     problem = spec.problem
-    assert (problem.degree, problem.n_pairs, problem.cut.n_data, len(problem.variables)) == (
-        80,
-        8,
-        4,
-        20,
-    )
-    _, polys = random_instance_mod_p(problem, PRIME, np.random.default_rng(0))
-    assert len(standard_monomials(polys, problem.n_unknowns, PRIME)) == 80
-    # saturated by the depths in the γ-chart of eq. (26): 16, as scripts/count_p4pfr.py
-    # finds in the coordinates of P^19 (another ideal, another prime's formulation)
-    assert saturated_count(problem, PRIME, np.random.default_rng(1)) == 16
+    assert (problem.degree, problem.n_pairs, problem.n_rows, problem.cut.n_data) == (80, 8, 12, 4)
+    assert problem.overdetermined and len(problem.variables) == 20
+    square = _p4pfr_two_rows().problem
+    assert not square.overdetermined and square.degree == 80
+    _, polys = random_instance_mod_p(square, PRIME, np.random.default_rng(0))
+    assert len(standard_monomials(polys, square.n_unknowns, PRIME)) == 80
+    assert cut_count(square, PRIME, np.random.default_rng(1)) == 80
+    assert saturated_count(square, PRIME, np.random.default_rng(2)) == 16
+    assert cut_count(problem, PRIME, np.random.default_rng(3)) == 16
+    assert saturated_count(problem, PRIME, np.random.default_rng(4)) == 16
     scenes = draw_scenes(problem, spec.scenes, 50, 3)
     c = problem.cut.evaluate(scenes.data)
     assert np.abs(np.einsum("bij,bj->bi", c, scenes.m)).max() < 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.macaulay2
+def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None:
+    """The generator, given the two files and the elimination the shipped template records
+    (forced, to keep the test short), builds a template with |B| = 16, the count of X_[u] ∩
+    L over Z/p, which finds the truth on at least 99.5% of 2,000 scenes drawn by the file
+    (other seeds than the build's); the template solves from a data file through the CLI,
+    and the true camera is among the solutions."""
+    from tropdeg.solvers import formulation as fm
+    from tropdeg.solvers.declared import scene_accuracy
+    from tropdeg.solvers.generator import build_template
+
+    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    form = fm.find(spec.problem, ["p11", "p21", "p22", "l"], "p23")
+    tpl = build_template(
+        spec.problem, formulation=form, actions=["1/p22"], scene_spec=spec.scenes, budget=60
+    )
+    assert tpl.problem.count == 16 and len(tpl.basis) == 16 and tpl.problem.degree == 80
+    assert tpl.provenance["count_mod_p"] == 16 and tpl.provenance["saturated_count"] == 16
+    acc = scene_accuracy(tpl, draw_scenes(tpl.problem, spec.scenes, 2000, 4321))
+    assert acc["found"] >= 0.995 and acc["raw_median"] <= -9, acc
+    out = tmp_path / "p4pfr.json"
+    tpl.write(out)
+    scene = draw_scenes(tpl.problem, spec.scenes, 1, 99)
+    data = tmp_path / "data.json"
+    data.write_text(json.dumps({"data": scene.data[0].tolist()}))
+    argv = ["solve", "--solver", str(out), "--data", str(data), "--json"]
+    assert main([*argv, "--model", str(P4PFR), "--problem", str(P4PFR_PROBLEM)]) == 0
+
+
+def test_the_shipped_p4pfr_template_finds_the_truth() -> None:
+    """examples/p4pfr_solver.json (built by the command of docs/problems.md) is the files'
+    problem, |B| = 16, and finds the truth on at least 99.5% of 2,000 scenes drawn by the
+    file."""
+    from tropdeg.solvers.declared import scene_accuracy
+
+    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    tpl = load_template(EXAMPLES / "p4pfr_solver.json")
+    assert pf.mismatch(tpl.problem, spec) == ""
+    assert tpl.problem.count == 16 and len(tpl.basis) == 16
+    acc = scene_accuracy(tpl, draw_scenes(tpl.problem, spec.scenes, 2000, 2468))
+    assert acc["found"] >= 0.995 and acc["raw_median"] <= -9, acc
+
+
+@pytest.mark.parametrize("count", [15, 17, None])
+def test_a_resealed_p4pfr_template_with_a_wrong_count_is_refused(
+    tmp_path: Path, count: int | None
+) -> None:
+    """An overdetermined cut's count is the template's own claim: resealed at 15 (the
+    online stage would keep 15 of the 16 points), 17 (more than |B|) or none, the file is
+    refused on loading, in one line."""
+    from dataclasses import replace
+
+    tpl = load_template(EXAMPLES / "p4pfr_solver.json")
+    forged = replace(tpl, problem=replace(tpl.problem, count=count), checksum="").sealed()
+    path = tmp_path / "forged.json"
+    forged.write(path)
+    with pytest.raises(SolverError) as err:
+        DeclaredSolver.from_file(path)
+    assert len(str(err.value).splitlines()) == 1
+
+
+@pytest.mark.macaulay2
+def test_an_overdetermined_cut_of_no_finite_set_is_a_one_line_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """P4Pfr's rows 2 and 3 of the cross product on five correspondences (10 constraints
+    for dim X_[u] = 8) meet the boundary of X_[u] at λ = ∞ in a surface: X_[u] ∩ L is not
+    finite, so the build stops in one line before any template, and writes nothing."""
+    doc = json.loads(P4PFR_PROBLEM.read_text())
+    doc["constraints"], doc["data"] = doc["constraints"][1:], 5
+    path = tmp_path / "p4pfr_rows23.json"
+    path.write_text(json.dumps(doc))
+    out = tmp_path / "t.json"
+    code = main(
+        ["solver", "build", "--model", str(P4PFR), "--problem", str(path), "--out", str(out)]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "cut X_[u] in not finite, not finite points" in err and not out.exists()
 
 
 def _problem_file(tmp_path: Path, **changes: object) -> Path:
