@@ -227,6 +227,26 @@ def test_the_shipped_p4pfr_template_finds_the_truth() -> None:
     assert acc["found"] >= 0.995 and acc["raw_median"] <= -9, acc
 
 
+def test_p4pfr_is_estimated_among_forty_percent_outliers() -> None:
+    """100 correspondences of one camera drawn by the file, 40% replaced by random data: the
+    shipped P4Pfr solver inside the robust estimator gives the true camera to 1e-8 and
+    exactly the true correspondences as inliers, on three scenes."""
+    from tropdeg.solvers.declared import estimate_declared
+
+    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    solver = DeclaredSolver.from_file(EXAMPLES / "p4pfr_solver.json")
+    for k in range(3):
+        scene = draw_scenes(solver.problem, spec.scenes, 1, 100 + k, n_data=100)
+        data = scene.data[0].copy()
+        rng = np.random.default_rng(k)
+        outlier = rng.random(100) < 0.4
+        data[outlier] = rng.uniform(-1, 1, (outlier.sum(), data.shape[1])) * np.abs(data).max(0)
+        est = estimate_declared(data, solver, threshold=1e-6, seed=k)
+        m, truth = est.m / np.linalg.norm(est.m), scene.m[0] / np.linalg.norm(scene.m[0])
+        assert min(np.linalg.norm(m - truth), np.linalg.norm(m + truth)) < 1e-8
+        assert np.array_equal(np.asarray(est.inliers), ~outlier)
+
+
 @pytest.mark.parametrize("count", [15, 17, None])
 def test_a_resealed_p4pfr_template_with_a_wrong_count_is_refused(
     tmp_path: Path, count: int | None
