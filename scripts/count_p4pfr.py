@@ -2,14 +2,17 @@
 2D-3D correspondences cut, before and after saturating by their depths (issue 22, phase 2).
 
 X: camera matrices P = diag(f, f, 1)[R | t] in P^11 (the rows of the left 3x3 block are
-orthogonal, the first two of equal length); u: the division model on the first two rows.
+orthogonal, the first two of equal length, and five cubics: without them the four quadrics
+also hold two components where the first two rows are isotropic, and degree 16); u: the
+division model on the first two rows.
 tropdeg gives dim and degree (gfan, then the engine); one random instance over Z/p, in
 Macaulay2 through tropdeg's serializer, gives the number of points of X_[u] ∩ L for L cut by
 data by the first two rows of the cross product, of its saturation by the depths P3·Y_d,
 and of the cut by all three rows (the λ-free third added: the problem file's overdetermined
 cut).  Seeded; needs gfan and Macaulay2.
 
-    python scripts/count_p4pfr.py    # deg X 16, deg X_[u] 80, cut 80, saturated 16, 3 rows 16
+    python scripts/count_p4pfr.py    # deg X 10 (16 without the cubics), deg X_[u] 52,
+                                     # cut 52, saturated 12, three rows 12
 """
 
 from __future__ import annotations
@@ -43,6 +46,27 @@ def main(argv: list[str] | None = None) -> int:
     plain, distorted = degree(model), degree(model, config)
     print(f"X: dim {plain.dim}, degree {plain.degree}; X_[u]: dim {distorted.dim}, "
           f"degree {distorted.degree} in P^{config.N}")  # fmt: skip
+
+    # X itself: the four quadrics cut deg 16, the cameras and two components where m1, m2
+    # are isotropic; saturating by |m1|^2 leaves the cameras, the model's ideal (prime)
+    xs = [f"y{k}" for k in range(len(model.variables))]
+    quadrics = macaulay2.parse_polynomials(model.equations[:4], model.variables, xs)
+    every = macaulay2.parse_polynomials(model.equations, model.variables, xs)
+    norm = macaulay2.parse_polynomials(["p11^2+p12^2+p13^2"], model.variables, xs)[0]
+    x_script = (
+        f"R = QQ[{','.join(xs)}];\n"
+        f"Q = ideal {{{', '.join(quadrics)}}};\n"
+        f"S = saturate(Q, {norm});\n"
+        f"M = ideal {{{', '.join(every)}}};\n"
+        'print("TROPDEG_X quadrics=" | toString(degree Q) | " saturated=" | toString(degree S)'
+        ' | " same=" | toString(S == M) | " prime=" | toString(isPrime M));\n'
+    )
+    x_found = macaulay2.parse_marked(
+        macaulay2.run_script(x_script, timeout=1800, name="count_p4pfr_x"), "TROPDEG_X"
+    )
+    assert x_found["same"] == "true" and x_found["prime"] == "true", x_found
+    print(f"the four quadrics: degree {x_found['quadrics']}; saturated by |m1|^2: degree "
+          f"{x_found['saturated']}, the model's ideal, prime")  # fmt: skip
 
     ideal = iterated_ideal(model, config)
     labels = list(ideal.labels)

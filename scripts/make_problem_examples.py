@@ -13,17 +13,19 @@ The P4Pfr example, a problem that is not two-view:
 Absolute pose with an unknown focal length and radial distortion from four 2D-3D
 correspondences (P4Pfr, Bujnak-Kukelova-Pajdla).  The camera matrices P = diag(f, f, 1)[R | t]
 form a variety X in P^11 (the rows of the left 3x3 block M are orthogonal and the first two
-have equal length; deg X = 16, dim 7); the division model (u, v, 1 + l (u^2 + v^2)) ∝ P Y
+have equal length, and five cubics remove the components where those two rows are
+isotropic; deg X = 10, dim 7); the division model (u, v, 1 + l (u^2 + v^2)) ∝ P Y
 multiplies the first two rows by {1, l}, so X_[u] ⊂ P^19 (docs/problems.md).
 
-* ``examples/p4pfr.json``: X as a user model: the variables p11 ... p34, the four quadrics,
+* ``examples/p4pfr.json``: X as a user model: the variables p11 ... p34, the four quadrics
+  and the five cubics,
   its 3×4 "matrix", and the parametrisation P = [diag(f, f, 1) R(q) | (f t1, f t2, t3)] with
   R(q) = |q|^2 times the rotation of the quaternion q = (a, b, c, d).
 * ``examples/p4pfr_problem.json``: u; one datum (u, v, y1, y2, y3), an image point and a 3D
   point, with the three rows of (u, v, w) × P (Y, 1) = 0 as its constraints; 4 data, so 12
   constraints for dim X_[u] = 8: an overdetermined cut.  The first two rows alone cut
-  deg X_[u] = 80 points, 64 of them at depth 0 (w = 0 there, and the third row, λ-free, is
-  u·row1 − v·row2 divided by w); all three cut the 16 true ones; the depth
+  deg X_[u] = 52 points, 40 of them at depth 0 (w = 0 there, and the third row, λ-free, is
+  u·row1 − v·row2 divided by w); all three cut the 12 true ones; the depth
   P3·(Y, 1) as the form that vanishes at no true solution; the reads P, f² =
   (p11² + p12² + p13²)/(p31² + p32² + p33²) and l; and the scenes: a free image point
   (u, v) at depth s, Y = M⁻¹(s (u, v, w) − p4), rational in the parameters, so that the
@@ -43,12 +45,26 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 VARIABLES = [f"p{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3, 4)]
-EQUATIONS = [
+QUADRICS = [
     "p11*p21+p12*p22+p13*p23",
     "p11*p31+p12*p32+p13*p33",
     "p21*p31+p22*p32+p23*p33",
     "p11^2+p12^2+p13^2-p21^2-p22^2-p23^2",
 ]
+"""The rows of M orthogonal, the first two of equal length.  Their variety has degree 16 and
+is not irreducible: beside the cameras it holds two components of degree 3 where m1 and m2
+lie on one isotropic line of m3^⊥ (m1 · m1 = 0, so f = 0)."""
+CUBICS = [
+    "p13^2*p32-p21^2*p32-p22^2*p32-p12*p13*p33-p22*p23*p33",
+    "p12*p13*p32+p22*p23*p32-p12^2*p33+p21^2*p33+p23^2*p33",
+    "p11*p13*p32+p21*p23*p32-p11*p12*p33-p21*p22*p33",
+    "p13^2*p31-p22^2*p31+p21*p22*p32-p11*p13*p33",
+    "p12*p13*p31+p22*p23*p31-p11*p12*p33-p21*p22*p33",
+]
+"""With the quadrics, the saturation ⟨QUADRICS⟩ : (p11² + p12² + p13²)^∞ (Macaulay2's
+mingens): the ideal of the cameras alone, prime, of degree 10 (scripts/count_p4pfr.py checks
+both and the degrees)."""
+EQUATIONS = QUADRICS + CUBICS
 # |q|^2 R(q) for q = (a, b, c, d), row by row
 ROTATION = [
     ["a^2+b^2-c^2-d^2", "2*(b*c-a*d)", "2*(b*d+a*c)"],
@@ -69,7 +85,9 @@ def model() -> dict[str, object]:
         "name": "P4Pfr cameras",
         "description": (
             "Camera matrices P = diag(f, f, 1)[R | t] in P^11: the rows of the left 3x3 block "
-            "are orthogonal and the first two have equal length (scripts/make_p4pfr.py)."
+            "are orthogonal and the first two have equal length, and the cubics that remove "
+            "the components where the first two rows are isotropic "
+            "(scripts/make_problem_examples.py)."
         ),
         "variables": VARIABLES,
         "equations": EQUATIONS,
@@ -103,7 +121,8 @@ def problem() -> dict[str, object]:
         "name": "P4Pfr",
         "description": (
             "Absolute pose with unknown focal length and radial distortion (division model) "
-            "from four 2D-3D correspondences (Bujnak-Kukelova-Pajdla); scripts/make_p4pfr.py."
+            "from four 2D-3D correspondences (Bujnak-Kukelova-Pajdla); "
+            "scripts/make_problem_examples.py."
         ),
         "configuration": {
             "parameters": ["l"],

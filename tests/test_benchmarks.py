@@ -175,7 +175,7 @@ def check_declared(out: str, tmp: Path) -> None:
         2,
     )
     for name, _, _, basis, found, *_ in rows:
-        assert int(basis) == {"P4Pfr": 16}.get(name, 3)  # the cut's count; deg V(det) = 3
+        assert int(basis) == {"P4Pfr": 12}.get(name, 3)  # the cut's count; deg V(det) = 3
         assert 0 <= _float(found) <= 100
     for row in rows:
         _positive(*row[-3:])

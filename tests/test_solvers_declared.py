@@ -152,12 +152,13 @@ def _p4pfr_two_rows() -> pf.ProblemSpec:
 
 @pytest.mark.slow
 @pytest.mark.macaulay2
-def test_p4pfr_from_its_files_has_degree_80_and_16_solutions() -> None:
-    """deg X_[u] = 80 (dim 8) from tropdeg.  The first two rows of the cross product (8
-    constraints, a square cut) cut 80 points over Z/p, counted twice: the standard monomials
-    of eq. (26)'s system in γ and Macaulay2's degree in P^19; 16 of them are left after
-    saturating by the depths (64 are at depth 0, 4 × deg X).  The file's three rows (12, an
-    overdetermined cut) cut exactly those 16; the scenes drawn by the file lie on the cut."""
+def test_p4pfr_from_its_files_has_degree_52_and_12_solutions() -> None:
+    """deg X = 10 and deg X_[u] = 52 (dim 8) from tropdeg.  The first two rows of the cross
+    product (8 constraints, a square cut) cut 52 points over Z/p, counted twice: the standard
+    monomials of eq. (26)'s system in γ and Macaulay2's degree in P^19; 12 of them are left
+    after saturating by the depths (40 are at depth 0, 4 × deg X).  The file's three rows
+    (12, an overdetermined cut) cut exactly those 12, the number of Larsson et al.'s P4Pfr;
+    the scenes drawn by the file lie on the cut."""
     from tropdeg.solvers.modp import (
         PRIME,
         cut_count,
@@ -168,16 +169,16 @@ def test_p4pfr_from_its_files_has_degree_80_and_16_solutions() -> None:
 
     spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
     problem = spec.problem
-    assert (problem.degree, problem.n_pairs, problem.n_rows, problem.cut.n_data) == (80, 8, 12, 4)
+    assert (problem.degree, problem.n_pairs, problem.n_rows, problem.cut.n_data) == (52, 8, 12, 4)
     assert problem.overdetermined and len(problem.variables) == 20
     square = _p4pfr_two_rows().problem
-    assert not square.overdetermined and square.degree == 80
+    assert not square.overdetermined and square.degree == 52
     _, polys = random_instance_mod_p(square, PRIME, np.random.default_rng(0))
-    assert len(standard_monomials(polys, square.n_unknowns, PRIME)) == 80
-    assert cut_count(square, PRIME, np.random.default_rng(1)) == 80
-    assert saturated_count(square, PRIME, np.random.default_rng(2)) == 16
-    assert cut_count(problem, PRIME, np.random.default_rng(3)) == 16
-    assert saturated_count(problem, PRIME, np.random.default_rng(4)) == 16
+    assert len(standard_monomials(polys, square.n_unknowns, PRIME)) == 52
+    assert cut_count(square, PRIME, np.random.default_rng(1)) == 52
+    assert saturated_count(square, PRIME, np.random.default_rng(2)) == 12
+    assert cut_count(problem, PRIME, np.random.default_rng(3)) == 12
+    assert saturated_count(problem, PRIME, np.random.default_rng(4)) == 12
     scenes = draw_scenes(problem, spec.scenes, 50, 3)
     c = problem.cut.evaluate(scenes.data)
     assert np.abs(np.einsum("bij,bj->bi", c, scenes.m)).max() < 1e-12
@@ -187,7 +188,7 @@ def test_p4pfr_from_its_files_has_degree_80_and_16_solutions() -> None:
 @pytest.mark.macaulay2
 def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None:
     """The generator, given the two files and the elimination the shipped template records
-    (forced, to keep the test short), builds a template with |B| = 16, the count of X_[u] ∩
+    (forced, to keep the test short), builds a template with |B| = 12, the count of X_[u] ∩
     L over Z/p, which finds the truth on at least 99.5% of 2,000 scenes drawn by the file
     (other seeds than the build's); the template solves from a data file through the CLI,
     and the true camera is among the solutions."""
@@ -198,10 +199,10 @@ def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None
     spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
     form = fm.find(spec.problem, ["p11", "p21", "p22", "l"], "p23")
     tpl = build_template(
-        spec.problem, formulation=form, actions=["1/p22"], scene_spec=spec.scenes, budget=60
+        spec.problem, formulation=form, actions=["p11"], scene_spec=spec.scenes, budget=60
     )
-    assert tpl.problem.count == 16 and len(tpl.basis) == 16 and tpl.problem.degree == 80
-    assert tpl.provenance["count_mod_p"] == 16 and tpl.provenance["saturated_count"] == 16
+    assert tpl.problem.count == 12 and len(tpl.basis) == 12 and tpl.problem.degree == 52
+    assert tpl.provenance["count_mod_p"] == 12 and tpl.provenance["saturated_count"] == 12
     acc = scene_accuracy(tpl, draw_scenes(tpl.problem, spec.scenes, 2000, 4321))
     assert acc["found"] >= 0.995 and acc["raw_median"] <= -9, acc
     out = tmp_path / "p4pfr.json"
@@ -215,14 +216,14 @@ def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None
 
 def test_the_shipped_p4pfr_template_finds_the_truth() -> None:
     """examples/p4pfr_solver.json (built by the command of docs/problems.md) is the files'
-    problem, |B| = 16, and finds the truth on at least 99.5% of 2,000 scenes drawn by the
+    problem, |B| = 12, and finds the truth on at least 99.5% of 2,000 scenes drawn by the
     file."""
     from tropdeg.solvers.declared import scene_accuracy
 
     spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
     tpl = load_template(EXAMPLES / "p4pfr_solver.json")
     assert pf.mismatch(tpl.problem, spec) == ""
-    assert tpl.problem.count == 16 and len(tpl.basis) == 16
+    assert tpl.problem.count == 12 and len(tpl.basis) == 12
     acc = scene_accuracy(tpl, draw_scenes(tpl.problem, spec.scenes, 2000, 2468))
     assert acc["found"] >= 0.995 and acc["raw_median"] <= -9, acc
 
@@ -247,12 +248,12 @@ def test_p4pfr_is_estimated_among_forty_percent_outliers() -> None:
         assert np.array_equal(np.asarray(est.inliers), ~outlier)
 
 
-@pytest.mark.parametrize("count", [15, 17, None])
+@pytest.mark.parametrize("count", [11, 13, None])
 def test_a_resealed_p4pfr_template_with_a_wrong_count_is_refused(
     tmp_path: Path, count: int | None
 ) -> None:
     """An overdetermined cut's count is the template's own claim: resealed at 15 (the
-    online stage would keep 15 of the 16 points), 17 (more than |B|) or none, the file is
+    online stage would keep 11 of the 12 points), 13 (more than |B|) or none, the file is
     refused on loading, in one line."""
     from dataclasses import replace
 
