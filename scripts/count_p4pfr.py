@@ -3,7 +3,7 @@
 
 X: camera matrices P = diag(f, f, 1)[R | t] in P^11 (the rows of the left 3x3 block are
 orthogonal, the first two of equal length, and five cubics: without them the four quadrics
-also hold two components where the first two rows are isotropic, and degree 16); u: the
+also hold a component where the first two rows are isotropic, and degree 16); u: the
 division model on the first two rows.
 tropdeg gives dim and degree (gfan, then the engine); one random instance over Z/p, in
 Macaulay2 through tropdeg's serializer, gives the number of points of X_[u] ∩ L for L cut by
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"X: dim {plain.dim}, degree {plain.degree}; X_[u]: dim {distorted.dim}, "
           f"degree {distorted.degree} in P^{config.N}")  # fmt: skip
 
-    # X itself: the four quadrics cut deg 16, the cameras and two components where m1, m2
+    # X itself: the four quadrics cut deg 16, the cameras and a component where m1, m2
     # are isotropic; saturating by |m1|^2 leaves the cameras, the model's ideal (prime)
     xs = [f"y{k}" for k in range(len(model.variables))]
     quadrics = macaulay2.parse_polynomials(model.equations[:4], model.variables, xs)

@@ -52,7 +52,7 @@ QUADRICS = [
     "p11^2+p12^2+p13^2-p21^2-p22^2-p23^2",
 ]
 """The rows of M orthogonal, the first two of equal length.  Their variety has degree 16 and
-is not irreducible: beside the cameras it holds two components of degree 3 where m1 and m2
+is not irreducible: beside the cameras it holds a component of degree 6 (over Q) where m1 and m2
 lie on one isotropic line of m3^⊥ (m1 · m1 = 0, so f = 0)."""
 CUBICS = [
     "p13^2*p32-p21^2*p32-p22^2*p32-p12*p13*p33-p22*p23*p33",
