@@ -351,10 +351,12 @@ def _build_and_report(args: argparse.Namespace, problem: Any, scene_spec: Any, s
         f"tried {len(tried)} templates; built in {seconds:.1f} s, written to {args.out}",
     ]
     if prov.get("saturated_count") is not None:
+        left, total = prov["saturated_count"], tpl.problem.n_solutions
         lines.insert(
             2,
-            f"{prov['saturated_count']} of the {tpl.problem.n_solutions} solutions are left after "
-            "saturating by the nonzero forms (over Z/p); the others are flagged spurious",
+            f"{left} of the {total} solutions are left after saturating by the nonzero forms "
+            "(over Z/p); "
+            + ("the others are flagged spurious" if left < total else "none is spurious"),
         )
     for t in tried:
         mark = "" if t.get("stable", True) else "  (not kept: unstable)"

@@ -439,7 +439,12 @@ def _saturated(problem: Problem, p: int, seed: int, say: Callable[[str], None]) 
     count = saturated_count(problem, p, np.random.default_rng(seed + 3))
     say(
         f"{problem.name}: {count} of the {problem.n_solutions} points of X_[u] ∩ L are left after "
-        "saturating by the nonzero forms (over Z/p); the others are flagged spurious online"
+        "saturating by the nonzero forms (over Z/p); "
+        + (
+            "the others are flagged spurious online"
+            if count is None or count < problem.n_solutions
+            else "none is spurious"
+        )
     )
     return count
 

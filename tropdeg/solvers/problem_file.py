@@ -601,7 +601,9 @@ def parse_problem(data: object, model: Any, name: str = "") -> ProblemSpec:
 
 def mismatch(problem: Problem, spec: ProblemSpec) -> str:
     """How a template's declared ``problem`` differs from the one its files give ("" if
-    not): the ideal, the cut, the nonzero forms, the reads or the degree."""
+    not): the ideal, the cut, the nonzero forms, the reads or the degree.  An overdetermined
+    cut's ``count`` is the template's own (the files do not give it; Macaulay2 found it when
+    the template was built), and loading checks it (:func:`~tropdeg.solvers.checks.self_check`)."""
     other = spec.problem
     for key in ("variables", "coordinates", "parameters", "generators", "n_pairs", "degree"):
         if getattr(problem, key) != getattr(other, key):
