@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 from itertools import combinations_with_replacement
 from math import comb
+from pathlib import Path
 
 import pytest
 import sympy
@@ -353,3 +354,39 @@ def test_the_order_search_prunes_prefixes():
         )
         with pytest.raises(MethodError, match=r"^coordinate x33: the exponents of t1 over \(t0\)"):
             decompose(bad)  # no order decomposes it: the given order's failure is reported
+
+
+@pytest.mark.macaulay2
+@pytest.mark.gfan
+def test_components_find_the_degenerate_component_of_the_orthogonality_quadrics(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """P4Pfr's four quadrics (rows of M orthogonal, the first two of equal length) cut the
+    cameras, degree 10, and a component of degree 6 where f = 0; with the five cubics of
+    examples/p4pfr.json one component is left, of tropdeg's degree 10 (an independent
+    second method: gfan and the engine)."""
+    import json
+
+    from tropdeg import degree
+    from tropdeg.algebra.ideals import Component, components
+    from tropdeg.cli import main
+    from tropdeg.models.model import load_model
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "p4pfr.json"
+    model = load_model(path)
+    assert components(model.variables, model.equations[:4]) == (
+        Component(7, 10),
+        Component(7, 6),
+    )
+    assert components(model.variables, model.equations) == (Component(7, 10),)
+    assert degree(model).degree == 10
+    assert main(["ideal", "--model", str(path), "--components", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["components"] == [{"dim": 7, "degree": 10}]
+    quadrics = tmp_path / "quadrics.json"
+    doc = json.loads(path.read_text())
+    doc["equations"] = doc["equations"][:4]
+    quadrics.write_text(json.dumps(doc))
+    assert main(["ideal", "--model", str(quadrics), "--components"]) == 0
+    out = capsys.readouterr().out
+    assert "dim 7, degree 10; dim 7, degree 6" in out
+    assert "2 components of top dimension 7: tropdeg's degree is their sum, 16" in out

@@ -58,11 +58,13 @@ from tropdeg.models.config import Configuration
 from tropdeg.models.model import Model, model_from_equations
 
 __all__ = [
+    "Component",
     "Decomposition",
     "DistortedIdeal",
     "IdealSummary",
     "Order",
     "Poly",
+    "components",
     "decompose",
     "distort",
     "distorted_variables",
@@ -535,6 +537,51 @@ def ideal_summary(
         ring_field,
         f"Macaulay2 {macaulay2.version()}",
     )
+
+
+@dataclass(frozen=True)
+class Component:
+    """One minimal prime of an ideal over Q: the projective dimension and the degree of its
+    variety (irreducible over Q; over C it may split into conjugate components)."""
+
+    dim: int
+    degree: int
+
+
+def components(
+    variables: Sequence[str],
+    generators: Sequence[str],
+    ring_field: str = "QQ",
+    timeout: float | None = 600,
+) -> tuple[Component, ...]:
+    """The minimal primes of ⟨generators⟩ (Macaulay2 ``decompose``), largest dimension and
+    degree first.
+
+    tropdeg's degree is that of the whole V(I): the sum of the degrees of its components of
+    top dimension.  A model whose equations cut more than the variety meant (P4Pfr's four
+    orthogonality quadrics: the cameras, degree 10, and a component of degree 6 where f = 0,
+    docs/problems.md) shows here as two components of top dimension.  Only tropdeg's own
+    names and the strictly parsed equations reach the script.
+    """
+    from tropdeg.backends import macaulay2
+
+    field_ = _m2_field(ring_field)
+    names = [f"x{i}" for i in range(len(variables))]
+    polys = macaulay2.parse_polynomials(generators, variables, names)
+    script = (
+        f"R = {field_}[{','.join(names)}];\nI = ideal {{{','.join(polys)}}};\n"
+        "D = decompose I;\n"
+        'print("TROPDEG_COMPONENTS list=" | demark(";", apply(D, P -> '
+        'toString(dim P - 1) | "," | toString(degree P))));\n'
+    )
+    run = macaulay2.run_script(script, timeout=timeout, name="components")
+    fields = macaulay2.parse_marked(run, "TROPDEG_COMPONENTS")
+    out = []
+    for item in fields.get("list", "").split(";"):
+        if item:
+            dim, degree = (int(x) for x in item.split(","))
+            out.append(Component(dim, degree))
+    return tuple(sorted(out, key=lambda c: (-c.dim, -c.degree)))
 
 
 def minimal_generator_counts(

@@ -20,6 +20,7 @@ EPILOG_IDEAL = """examples:
   tropdeg ideal --model E --u examples/table2.json --out E_t2.json
   tropdeg ideal --model Gp
   tropdeg ideal --model my_model.json --json
+  tropdeg ideal --model examples/p4pfr.json --components   # one component: X is irreducible
 """
 
 
@@ -50,6 +51,12 @@ def register(sub: Any, common: argparse.ArgumentParser) -> None:
         "--mingens",
         action="store_true",
         help="also count the minimal generators per degree (Macaulay2)",
+    )
+    p.add_argument(
+        "--components",
+        action="store_true",
+        help="also list the minimal primes of the ideal over QQ, their dimensions and degrees "
+        "(Macaulay2 decompose): tropdeg's degree counts every component of top dimension",
     )
     p.add_argument("--json", action="store_true", help="print the generators as JSON")
     add_limits(p)
@@ -110,6 +117,13 @@ def cmd_ideal(args: argparse.Namespace) -> int:
                 "provenance": ideal.provenance,
             }
             write_output(args.out, json.dumps(document, indent=1) + "\n", "model file")
+    if args.components:
+        from tropdeg.algebra import ideals as ideal_tools
+
+        names = list(data["variables"])
+        gens = [g for _, gs in groups for g in gs]
+        found = ideal_tools.components(names, gens, timeout=None)
+        data["components"] = [{"dim": c.dim, "degree": c.degree} for c in found]
     lines = [title]
     for d, gens in groups:
         lines.append(f"degree {d}: {len(gens)} generator{'s' if len(gens) != 1 else ''}")
@@ -118,6 +132,17 @@ def cmd_ideal(args: argparse.Namespace) -> int:
     if "minimal_generators" in data:
         counts = ", ".join(f"{k} of degree {d}" for d, k in data["minimal_generators"].items())
         lines.append(f"minimal generators (Macaulay2): {counts}")
+    if "components" in data:
+        comps = data["components"]
+        shown = "; ".join(f"dim {c['dim']}, degree {c['degree']}" for c in comps)
+        lines.append(f"components (minimal primes over QQ, Macaulay2): {shown}")
+        top = [c for c in comps if c["dim"] == comps[0]["dim"]] if comps else []
+        if len(top) > 1:
+            lines.append(
+                f"warning: {len(top)} components of top dimension {top[0]['dim']}: tropdeg's "
+                f"degree is their sum, {sum(c['degree'] for c in top)}; if the variety meant is "
+                "one of them, add equations that cut it alone (a saturation) to the model file"
+            )
     if args.out is not None:
         lines.append(f"wrote {args.out} (a model file: tropdeg fan --ideal {args.out})")
     emit(args, data, lines)
