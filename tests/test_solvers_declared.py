@@ -40,6 +40,11 @@ def rank2() -> pf.ProblemSpec:
 
 
 @pytest.fixture(scope="module")
+def p4pfr() -> pf.ProblemSpec:
+    return pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+
+
+@pytest.fixture(scope="module")
 def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The declared F built from its two files by the CLI, as a user would."""
     out = tmp_path_factory.mktemp("declared") / "F.json"
@@ -152,7 +157,7 @@ def _p4pfr_two_rows() -> pf.ProblemSpec:
 
 @pytest.mark.slow
 @pytest.mark.macaulay2
-def test_p4pfr_from_its_files_has_degree_52_and_12_solutions() -> None:
+def test_p4pfr_from_its_files_has_degree_52_and_12_solutions(p4pfr: pf.ProblemSpec) -> None:
     """deg X = 10 and deg X_[u] = 52 (dim 8) from tropdeg.  The first two rows of the cross
     product (8 constraints, a square cut) cut 52 points over Z/p, counted twice: the standard
     monomials of eq. (26)'s system in γ and Macaulay2's degree in P^19; 12 of them are left
@@ -167,7 +172,7 @@ def test_p4pfr_from_its_files_has_degree_52_and_12_solutions() -> None:
         standard_monomials,
     )
 
-    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    spec = p4pfr
     problem = spec.problem
     assert (problem.degree, problem.n_pairs, problem.n_rows, problem.cut.n_data) == (52, 8, 12, 4)
     assert problem.overdetermined and len(problem.variables) == 20
@@ -186,7 +191,9 @@ def test_p4pfr_from_its_files_has_degree_52_and_12_solutions() -> None:
 
 @pytest.mark.slow
 @pytest.mark.macaulay2
-def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None:
+def test_p4pfr_builds_from_its_files_and_finds_the_truth(
+    p4pfr: pf.ProblemSpec, tmp_path: Path
+) -> None:
     """The generator, given the two files and the elimination the shipped template records
     (forced, to keep the test short), builds a template with |B| = 12, the count of X_[u] ∩
     L over Z/p, which finds the truth on at least 99.5% of 2,000 scenes drawn by the file
@@ -196,7 +203,7 @@ def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None
     from tropdeg.solvers.declared import scene_accuracy
     from tropdeg.solvers.generator import build_template
 
-    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    spec = p4pfr
     form = fm.find(spec.problem, ["p11", "p21", "p22", "l"], "p23")
     tpl = build_template(
         spec.problem, formulation=form, actions=["p11"], scene_spec=spec.scenes, budget=60
@@ -214,13 +221,13 @@ def test_p4pfr_builds_from_its_files_and_finds_the_truth(tmp_path: Path) -> None
     assert main([*argv, "--model", str(P4PFR), "--problem", str(P4PFR_PROBLEM)]) == 0
 
 
-def test_the_shipped_p4pfr_template_finds_the_truth() -> None:
+def test_the_shipped_p4pfr_template_finds_the_truth(p4pfr: pf.ProblemSpec) -> None:
     """examples/p4pfr_solver.json (built by the command of docs/problems.md) is the files'
     problem, |B| = 12, and finds the truth on at least 99.5% of 2,000 scenes drawn by the
     file."""
     from tropdeg.solvers.declared import scene_accuracy
 
-    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    spec = p4pfr
     tpl = load_template(EXAMPLES / "p4pfr_solver.json")
     assert pf.mismatch(tpl.problem, spec) == ""
     assert tpl.problem.count == 12 and len(tpl.basis) == 12
@@ -228,13 +235,13 @@ def test_the_shipped_p4pfr_template_finds_the_truth() -> None:
     assert acc["found"] >= 0.995 and acc["raw_median"] <= -9, acc
 
 
-def test_p4pfr_is_estimated_among_forty_percent_outliers() -> None:
+def test_p4pfr_is_estimated_among_forty_percent_outliers(p4pfr: pf.ProblemSpec) -> None:
     """100 correspondences of one camera drawn by the file, 40% replaced by random data: the
     shipped P4Pfr solver inside the robust estimator gives the true camera to 1e-8 and
     exactly the true correspondences as inliers, on three scenes."""
     from tropdeg.solvers.declared import estimate_declared
 
-    spec = pf.load_problem(P4PFR_PROBLEM, resolve_model(str(P4PFR)))
+    spec = p4pfr
     solver = DeclaredSolver.from_file(EXAMPLES / "p4pfr_solver.json")
     for k in range(3):
         scene = draw_scenes(solver.problem, spec.scenes, 1, 100 + k, n_data=100)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from tropdeg.errors import SolverError
-from tropdeg.solvers.online import online, refine, relative_residuals
+from tropdeg.solvers.online import Online, online, refine, relative_residuals
 from tropdeg.solvers.problem import Problem
 from tropdeg.solvers.template import Template
 
@@ -68,19 +68,31 @@ def self_check(tpl: Template, attempts: int = 3) -> bool:
     rng = np.random.default_rng(20260101)
     for _ in range(attempts):
         c = random_complex_constraints(tpl.problem, rng, 1)
-        with np.errstate(all="ignore"):
-            m, failed, kernel = online(tpl).solve_constraints(c)
-            if failed[0]:
-                continue
-            m = refine(online(tpl).evaluator, kernel, m, 2)
-            res = relative_residuals(tpl.problem, m, online(tpl).residual_evaluator)[0]
-            mn = m[0] / np.linalg.norm(m[0], axis=-1, keepdims=True)
-            mn = mn * np.exp(-1j * np.angle(mn[:, :1]))
-            dist = np.linalg.norm(mn[:, None, :] - mn[None, :, :], axis=-1)
+        solved = _refined_points(online(tpl), tpl.problem, c)
+        if solved is None:
+            continue
+        mn, res = solved
+        dist = np.linalg.norm(mn[:, None, :] - mn[None, :, :], axis=-1)
         dist[np.diag_indices(len(mn))] = np.inf
         if np.all(res < 1e-6) and dist.min() > 1e-6 and _count_holds(tpl, c):
             return True
     return False
+
+
+def _refined_points(
+    stage: Online, problem: Problem, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The points of one instance C (1, d, N+1) by the online ``stage``, after two
+    Gauss–Newton steps, with unit norm and the phase of their first coordinate removed, and
+    their relative residuals; None if the stage fails on C."""
+    with np.errstate(all="ignore"):
+        m, failed, kernel = stage.solve_constraints(c)
+        if failed[0]:
+            return None
+        m = refine(stage.evaluator, kernel, m, 2)
+        res = relative_residuals(problem, m, stage.residual_evaluator)[0]
+        mn = m[0] / np.linalg.norm(m[0], axis=-1, keepdims=True)
+        return mn * np.exp(-1j * np.angle(mn[:, :1])), res
 
 
 def _count_holds(tpl: Template, c: np.ndarray) -> bool:
@@ -88,21 +100,15 @@ def _count_holds(tpl: Template, c: np.ndarray) -> bool:
     its |B| points at the instance C are distinct points of X_[u] ∩ L (the online stage keeps
     the ``count`` best; a file that understates the count would drop true solutions).  Every
     point K Φ(t) is on L, so a small residual in I(X_[u]) makes it a solution."""
-    from tropdeg.solvers.online import Online
-
     if not (tpl.problem.overdetermined and tpl.redundant):
         return True
     stage = Online(tpl)
     stage.redundant = False  # all |B| points, unselected
-    with np.errstate(all="ignore"):
-        m, failed, kernel = stage.solve_constraints(c)
-        if failed[0]:
-            return False
-        m = refine(stage.evaluator, kernel, m, 2)
-        res = relative_residuals(tpl.problem, m, stage.residual_evaluator)[0]
-        good = m[0][np.isfinite(res) & (res < 1e-6)]
-        good = good / np.linalg.norm(good, axis=-1, keepdims=True)
-        good = good * np.exp(-1j * np.angle(good[:, :1]))
+    solved = _refined_points(stage, tpl.problem, c)
+    if solved is None:
+        return False
+    mn, res = solved
+    good = mn[np.isfinite(res) & (res < 1e-6)]
     distinct = sum(
         1
         for i in range(len(good))

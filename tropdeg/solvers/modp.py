@@ -188,18 +188,15 @@ def cut_count(
     def residue(c: Fraction) -> int:
         return int(c.numerator) * pow(int(c.denominator), -1, p) % p
 
-    def poly(terms: Sequence[tuple[int, Mono]]) -> str:
-        out = []
-        for c, e in terms:
-            if c % p:
-                out.append("*".join([str(c % p)] + [f"m_{j}^{a}" for j, a in enumerate(e) if a]))
-        return " + ".join(out) if out else "0"
+    unit = [tuple(int(i == j) for i in range(width)) for j in range(width)]
 
     def linear(row: np.ndarray) -> str:
-        unit = [tuple(int(i == j) for i in range(width)) for j in range(width)]
-        return poly([(int(c), unit[j]) for j, c in enumerate(row)])
+        return _m2_poly({unit[j]: r for j, c in enumerate(row) if (r := int(c) % p)}, "m")
 
-    gens = [poly([(residue(Fraction(c)), e) for c, e in g]) for g in problem.generators]
+    gens = [
+        _m2_poly({e: r for c, e in g if (r := residue(Fraction(c)))}, "m")
+        for g in problem.generators
+    ]
     rows = [linear(r) for r in cut.evaluate_mod_p(data, p)]
     lines = [
         f"R = ZZ/{int(p)}[m_0..m_{width - 1}, MonomialOrder => GRevLex];",
@@ -231,11 +228,13 @@ def saturated_count(problem: Problem, p: int, rng: np.random.Generator) -> int |
 # --------------------------------------------------------------------------------------------
 
 
-def _m2_poly(poly: dict[Mono, int], n: int) -> str:
+def _m2_poly(poly: dict[Mono, int], var: str = "g") -> str:
+    """Macaulay2 text of {exponent: integer coefficient} in the variables ``var``_0, ...
+    (tropdeg's own names; only integers reach the script)."""
     terms = []
     for e, c in poly.items():
         factors = [str(int(c))]
-        factors += [f"g_{i}^{a}" for i, a in enumerate(e) if a]
+        factors += [f"{var}_{i}^{a}" for i, a in enumerate(e) if a]
         terms.append("*".join(factors))
     return " + ".join(terms) if terms else "0"
 
@@ -251,7 +250,7 @@ def standard_monomials(polys: Sequence[dict[Mono, int]], n: int, p: int) -> list
         raise SolverError("internal: coefficients mod p must be integers")
     lines = [
         f"R = ZZ/{int(p)}[g_0..g_{n - 1}, MonomialOrder => GRevLex];",
-        "I = ideal(" + ", ".join(_m2_poly(q, n) for q in polys) + ");",
+        "I = ideal(" + ", ".join(_m2_poly(q) for q in polys) + ");",
         'if dim I != 0 then (print "TROPDEG_BASIS dim=positive"; exit 0);',
         "B = flatten entries basis(R/I);",
         'print("TROPDEG_BASIS dim=0 monomials=" | '
