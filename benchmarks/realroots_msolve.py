@@ -12,10 +12,11 @@ solutions.  A scene counts as agreeing when the two numbers are equal.
     python benchmarks/realroots_msolve.py                    # every solver, SCENES each
     python benchmarks/realroots_msolve.py --solvers Fl El --scenes 20
 
-Prints one row per solver (scenes, agreeing, the scenes that disagree with both counts, the
-msolve time) and writes ``benchmarks/results/realroots_msolve.json`` (``--out``) atomically,
-each row with its command, the commit and the template's SHA-256 (the rows of solvers not
-run are kept).  msolve's time grows quickly with the degree:
+Prints one row per solver (scenes; agreeing: the template's own count, and *complete*: the
+count of the experiments, ``Solver.solve_batch_complete``; the scenes that disagree with
+both counts; the msolve time) and writes ``benchmarks/results/realroots_msolve.json``
+(``--out``) atomically, each row with its command, the commit and the template's SHA-256
+(the rows of solvers not run are kept).  msolve's time grows quickly with the degree:
 about 0.1 s per scene for F, 1 s for Fl, 5 s for f+E+λ and 30 s for E+λ (52 solutions).
 """
 
@@ -62,10 +63,20 @@ def compare(name: str, scenes: int, seed: int, timeout: float) -> dict:
         t0 = time.perf_counter()
         roots = msolve.real_roots(system.variables, polys, timeout=timeout)
         seconds += time.perf_counter() - t0
-        rows.append((len(roots), int(solver.solve(ints / scale).real.sum())))
+        complete = solver.solve_batch_complete((ints / scale)[None])
+        rows.append(
+            (
+                len(roots),
+                int(solver.solve(ints / scale).real.sum()),
+                int(complete.real[0].sum()),
+            )
+        )
         if (b + 1) % 10 == 0:
             print(f"  {name}: {b + 1}/{scenes} scenes", file=sys.stderr, flush=True)
-    bad = [[b, exact_n, n] for b, (exact_n, n) in enumerate(rows) if exact_n != n]
+    bad = [[b, exact_n, n] for b, (exact_n, n, _) in enumerate(rows) if exact_n != n]
+    # the counts of the experiments: every scene certified complete, or solved again by the
+    # complete template (Solver.solve_batch_complete)
+    bad_complete = [[b, e, n] for b, (e, _, n) in enumerate(rows) if e != n]
     return {
         "solver": name,
         "template": "×".join(map(str, solver.template.shape)),
@@ -75,6 +86,8 @@ def compare(name: str, scenes: int, seed: int, timeout: float) -> dict:
         "grid_bits": BITS,
         "agree": scenes - len(bad),
         "disagree": bad,
+        "agree_complete": scenes - len(bad_complete),
+        "disagree_complete": bad_complete,
         "msolve_seconds_per_scene": round(seconds / max(scenes, 1), 3),
     }
 
@@ -100,14 +113,18 @@ def main(argv: list[str] | None = None) -> int:
         ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
     ).stdout.strip()
     results = []
-    print(f"{'solver':7} {'template':>9} {'scenes':>6} {'agree':>6}  msolve s/scene  disagree")
+    print(
+        f"{'solver':7} {'template':>9} {'scenes':>6} {'agree':>6} {'complete':>8}  "
+        "msolve s/scene  disagree"
+    )
     try:
         for name in args.solvers:
             r = compare(name, args.scenes or SCENES[name], args.seed, args.timeout)
             results.append(r)
             shown = ", ".join(f"scene {b}: msolve {e}, solver {n}" for b, e, n in r["disagree"][:4])
             print(
-                f"{name:7} {r['template']:>9} {r['scenes']:6d} {r['agree']:6d}  "
+                f"{name:7} {r['template']:>9} {r['scenes']:6d} {r['agree']:6d} "
+                f"{r['agree_complete']:8d}  "
                 f"{r['msolve_seconds_per_scene']:14.2f}  {shown}",
                 flush=True,
             )

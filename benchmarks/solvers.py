@@ -206,7 +206,7 @@ def speed(
                 old_shape = "×".join(map(str, before.template.shape)) if before else "same"
                 print(
                     f"{name:7} {shape:>9} {old_shape:>9} {pub.get('autogen', '–'):>8} "
-                    f"{pub.get('martyushev', '–'):>10} {solver.n_solutions:4d} {refine:6d} "
+                    f"{pub.get('martyushev', '–'):>10} {len(solver.template.basis):4d} {refine:6d} "
                     f"{per_call * 1e6:8.0f}µs {per_inst * 1e6:8.0f}µs {per_call / per_inst:5.2f}×"
                     f" {old_inst * 1e6:10.0f}µs {c_call * 1e6:8.0f}µs"
                 )

@@ -12,6 +12,10 @@ options give the same template wherever the row removal completes within its bud
     python scripts/build_solvers.py               # all
     python scripts/build_solvers.py Fl fEf        # some
     python scripts/build_solvers.py El --budget 300    # another time budget per action
+    python scripts/build_solvers.py Fl --no-complete   # not its complete template
+
+A solver whose template may lose real solutions that no scene gives (``SPEC.complete``) has
+a second, complete template, ``<name>_complete.json``, built with those options.
 """
 
 from __future__ import annotations
@@ -33,25 +37,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--budget", type=float, default=None, help="seconds per action (default: the spec's)"
     )
+    ap.add_argument(
+        "--no-complete", action="store_true", help="do not rebuild the complete templates"
+    )
     args = ap.parse_args(argv)
     names = args.names or [s.name for s in BUILTIN]
     for name in names:
         s = spec(name)
-        t0 = time.monotonic()
         prob = problem_from_model(s.name, s.model, s.config, s.camera, s.description)
-        options = dict(s.build)
-        if args.budget is not None:
-            options["budget"] = args.budget
-        tpl = build_template(
-            prob, p=args.prime, seed=args.seed, log=lambda msg: print(msg, flush=True), **options
-        )
-        tpl.write(template_path(name))
-        published = ", ".join(f"{k} {v}" for k, v in s.published.items())
-        print(
-            f"{name}: template {tpl.shape[0]}×{tpl.shape[1]}, |B| = {len(tpl.basis)}, "
-            f"{time.monotonic() - t0:.1f} s" + (f" (published: {published})" if published else ""),
-            flush=True,
-        )
+        builds = [(s.build, False)]
+        if s.complete is not None and not args.no_complete:
+            builds.append((s.complete, True))
+        for build, complete in builds:
+            t0 = time.monotonic()
+            options = dict(build)
+            if args.budget is not None:
+                options["budget"] = args.budget
+            tpl = build_template(
+                prob, p=args.prime, seed=args.seed, log=lambda msg: print(msg, flush=True),
+                **options,
+            )  # fmt: skip
+            tpl.write(template_path(name, complete=complete))
+            published = ", ".join(f"{k} {v}" for k, v in s.published.items())
+            print(
+                f"{name}{' (complete)' if complete else ''}: template "
+                f"{tpl.shape[0]}×{tpl.shape[1]}, |B| = {len(tpl.basis)}, "
+                f"{time.monotonic() - t0:.1f} s"
+                + (f" (published: {published})" if published else ""),
+                flush=True,
+            )
     return 0
 
 

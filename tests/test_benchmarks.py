@@ -146,9 +146,10 @@ def check_solvers(out: str, tmp: Path) -> None:
 
 
 def check_realroots_msolve(out: str, tmp: Path) -> None:
-    rows = _rows(r"^(F|Fl)\s+(\d+)×(\d+)\s+(\d+)\s+(\d+)\s+([\d.]+)", out, 2)
-    for name, _, _, scenes, agree, _ in rows:
-        assert int(scenes) == 3 and int(agree) == 3, name  # both count every real solution
+    rows = _rows(r"^(F|Fl)\s+(\d+)×(\d+)\s+(\d+)\s+(\d+)\s+(\d+)\s+([\d.]+)", out, 2)
+    for name, _, _, scenes, _, complete, _ in rows:
+        # the experiments' count (solve_batch_complete) counts every real solution
+        assert int(scenes) == 3 and int(complete) == 3, name
     doc = json.loads((tmp / "msolve.json").read_text())
     assert [r["solver"] for r in doc["results"]] == ["F", "Fl"]
 

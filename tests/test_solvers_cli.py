@@ -42,6 +42,10 @@ def test_solver_list_shows_sizes_and_published_ones(capsys: pytest.CaptureFixtur
     assert el["formulation"] == "nullspace (26)" and el["basis"] == el["solutions"] == 52
     assert el["template"] == [493, 495]
     assert el["seconds_per_instance"] is None  # timed only when asked
+    fl = next(s for s in data["solvers"] if s["name"] == "Fl")
+    # an elimination within autogen's 32×50, the paper's construction as its complete one
+    assert fl["template"][0] <= 32 and fl["template"][1] <= 50
+    assert fl["complete_template"] == [194, 210] and el["complete_template"] is None
 
 
 def test_solver_list_times_each_solver_when_asked(capsys: pytest.CaptureFixture[str]) -> None:

@@ -403,10 +403,12 @@ def test_estimate_finds_the_truth_among_forty_percent_outliers(
 @pytest.mark.macaulay2
 def test_fl_rebuilt_as_a_declared_problem_is_the_shipped_template_with_its_solutions() -> None:
     """The built-in 8-point F+λ with its camera removed and its cut written to a problem
-    file and read back: the generator, with the spec's options and seed, gives the shipped
-    template (action, rows, columns, basis); on 200 two-view scenes the declared solver's
-    real X and λ are the camera solver's (which normalises the image coordinates first) on
-    at least 195."""
+    file and read back: the generator, with the spec's options of its complete template
+    (the paper's construction; the elimination of its own template keeps only templates
+    that find the truth on scenes, which a declared problem draws from its file's
+    "scenes") and its seed, gives the shipped complete template (action, rows, columns,
+    basis); on 200 two-view scenes the declared solver's real X and λ are the camera
+    solver's (which normalises the image coordinates first) on at least 195."""
     from dataclasses import replace
 
     from tropdeg.solvers.builtin import spec
@@ -415,14 +417,16 @@ def test_fl_rebuilt_as_a_declared_problem_is_the_shipped_template_with_its_solut
     from tropdeg.solvers.problem import Reads
     from tropdeg.solvers.scenes import two_view
 
-    shipped = builtin_solver("Fl")
+    shipped = builtin_solver("Fl").complete
+    assert shipped is not None
     prob = shipped.problem
     labels = problem_labels(prob)
     cut = pf.parse_cut(pf.cut_to_json(two_view_cut(prob), labels), labels, prob.n_pairs, "Fl")
     index = prob.matrix_index()
     reads = Reads((("X", tuple(tuple(index[3 * i : 3 * i + 3]) for i in range(3))),))
     declared = replace(prob, two_view=None, cut=cut, reads=reads)
-    tpl = build_template(declared, seed=shipped.template.provenance["seed"], **spec("Fl").build)
+    options = spec("Fl").complete or {}
+    tpl = build_template(declared, seed=shipped.template.provenance["seed"], **options)
     for field in ("action", "rows", "excessive", "reducible", "basis", "e_rank", "sign"):
         assert getattr(tpl, field) == getattr(shipped.template, field), field
     scenes = two_view(prob, 200, 5)

@@ -12,20 +12,26 @@ from tropdeg.solvers.builtin import spec, template_path
 NAMES = [s.name for s in BUILTIN if template_path(s.name).exists()]
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_the_template_solves_for_tropdegs_degree_of_distinct_points(name: str) -> None:
+TEMPLATES = [(n, False) for n in NAMES] + [(n, True) for n in NAMES if spec(n).complete]
+
+
+@pytest.mark.parametrize(("name", "complete"), TEMPLATES)
+def test_the_template_solves_for_tropdegs_degree_of_distinct_points(
+    name: str, complete: bool
+) -> None:
     """Two independent counts: tropdeg's degree of X_[u] (the tropical engine) and the
     number of distinct points of X_[u] ∩ L that the shipped template finds on a random
     complex instance (its residual in I(X_[u]) below 1e-8 after refinement).  Issue 19:
     the old test compared |B| with the degree recorded by the generator, which held by
-    construction."""
+    construction.  The complete templates too (SPEC.complete)."""
     from tropdeg.api import degree
     from tropdeg.solvers.checks import random_complex_constraints
     from tropdeg.solvers.online import online, refine, relative_residuals
 
     s = spec(name)
     want = degree(s.model, s.config).degree
-    tpl = builtin_solver(name).template
+    solver = builtin_solver(name)
+    tpl = solver.complete.template if complete else solver.template
     stage = online(tpl)
     found = []
     for seed in range(3):
@@ -50,6 +56,7 @@ def test_sizes_against_the_published_ones() -> None:
     assert shape["fEl"][0] <= 103 and shape["fEl"][1] <= 126
     assert shape["fEf"][0] <= 31 and shape["fEf"][1] <= 50
     assert shape["Efl"][0] <= 51 and shape["Efl"][1] <= 70
+    assert shape["Fl"][0] <= 32 and shape["Fl"][1] <= 50
     for n in NAMES:
         tpl = builtin_solver(n).template
         rank_e = tpl.e_rank if tpl.e_rank >= 0 else len(tpl.excessive)

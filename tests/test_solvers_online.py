@@ -100,10 +100,12 @@ def test_the_count_of_real_solutions_is_msolves(name: str) -> None:
 @pytest.mark.parametrize(("name", "scenes"), [("Fl", 16), ("Efl", 5)])
 def test_the_count_of_real_solutions_is_msolves_on_scenes(name: str, scenes: int) -> None:
     """The same independent count on scenes drawn from the geometry (the scenes' pairs
-    rounded to multiples of 2^-16, so that msolve sees the same data).  An elimination
-    template of 8pt F+λ (28×39) found the truth on 99.8% of scenes and lost real solutions
-    on 23 of these 400 — 4 of the first 16 (scenes 3, 12, 13, 15: 9, 9, 7, 8 real where
-    msolve has 10, 10, 8, 10); the shipped one must count them all."""
+    rounded to multiples of 2^-16, so that msolve sees the same data), by the counting path
+    of the experiments (``solve_batch_complete``).  8pt F+λ's template (28×39) finds the
+    truth on 99.8% of scenes and loses real solutions on 23 of these 400 — 4 of the first
+    16 (scenes 3, 12, 13, 15: 9, 9, 7, 8 real where msolve has 10, 10, 8, 10); those are
+    not certified complete, so its complete template (194×210) solves them again, and every
+    count must be msolve's."""
     from fractions import Fraction
 
     from tropdeg.backends import msolve, polytext
@@ -118,7 +120,9 @@ def test_the_count_of_real_solutions_is_msolves_on_scenes(name: str, scenes: int
         system = solver.system(exact)
         polys = [polytext.parse(q, system.variables) for q in system.polynomials]
         roots = msolve.real_roots(system.variables, polys, timeout=120)
-        assert int(solver.solve(ints / scale).real.sum()) == len(roots), (name, b)
+        out = solver.solve_batch_complete((ints / scale)[None])
+        assert out.certified is not None and out.certified[0], (name, b)
+        assert int(out.real[0].sum()) == len(roots), (name, b)
 
 
 def test_a_failed_template_write_leaves_the_old_file_byte_identical(tmp_path) -> None:

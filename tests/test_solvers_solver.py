@@ -263,3 +263,75 @@ def test_six_point_e_lambda_finds_the_truth() -> None:
         cos = [abs(np.vdot(sol.E[s], scenes.E[b])) for s in np.flatnonzero(sol.real)]
         hits += bool(cos) and max(cos) > 1 - 1e-8
     assert hits >= 32
+
+
+# ---- completeness: the degree as a certificate -----------------------------------------------
+
+
+def _fl_scenes(n: int, seed: int) -> np.ndarray:
+    from tropdeg.solvers.scenes import two_view
+
+    return two_view(builtin_solver("Fl").problem, n, seed).pairs
+
+
+def test_certified_takes_every_point_distinct_and_a_zero() -> None:
+    """An instance is certified only with deg X_[u] distinct zeros and real ones of the
+    right parity: a point repeated, one that is no zero, or a real one dropped is not."""
+    from dataclasses import replace
+
+    from tropdeg.solvers.solver import certified
+
+    complete = builtin_solver("Fl").complete
+    assert complete is not None
+    out = complete.solve_batch(_fl_scenes(40, 5))
+    ok = certified(out, 16)
+    assert ok.mean() >= 0.9
+    b = int(np.flatnonzero(ok)[0])
+    one = {k: getattr(out, k)[b : b + 1].copy() for k in ("m", "residual", "real", "failed")}
+    base = replace(out, **one)
+    assert certified(base, 16)[0]
+    m = one["m"].copy()
+    m[0, 1] = m[0, 0]
+    assert not certified(replace(base, m=m), 16)[0]
+    res = one["residual"].copy()
+    res[0, 3] = 1e-3
+    assert not certified(replace(base, residual=res), 16)[0]
+    real = one["real"].copy()
+    real[0, int(np.flatnonzero(real[0])[0])] = False
+    assert not certified(replace(base, real=real), 16)[0]
+    assert not certified(replace(base, failed=np.ones(1, dtype=bool)), 16)[0]
+    assert not certified(base, 15)[0]  # the count is the degree's
+
+
+def test_the_complete_path_counts_what_the_complete_template_counts() -> None:
+    """8pt F+λ's 28×39 loses real solutions of |λ| in the hundreds on some scenes; the
+    counting path certifies the others and solves those again by the 194×210 (the paper's
+    construction, another formulation), so its real counts are the 194×210's on every
+    scene, while the 28×39's own differ on some."""
+    solver = builtin_solver("Fl")
+    assert solver.template.shape[0] <= 32 and solver.template.shape[1] <= 50  # autogen's
+    pairs = _fl_scenes(300, 777)
+    out = solver.solve_batch_complete(pairs)
+    alone = solver.solve_batch(pairs)
+    ref = solver.complete.solve_batch(pairs)
+    n_out, n_alone, n_ref = (o.real.sum(axis=1) for o in (out, alone, ref))
+    assert out.certified is not None and out.certified.mean() >= 0.99
+    assert np.array_equal(n_out[out.certified], n_ref[out.certified])
+    assert np.any(n_alone != n_ref)  # the finding the complete template answers
+    assert alone.certified is None
+
+
+def test_a_solver_without_a_complete_template_only_certifies() -> None:
+    solver = builtin_solver("fEf")
+    assert solver.complete is None
+    from tropdeg.solvers.scenes import two_view
+
+    pairs = two_view(solver.problem, 50, 3).pairs
+    out = solver.solve_batch_complete(pairs)
+    plain = solver.solve_batch(pairs)
+    assert out.certified is not None and out.certified.mean() >= 0.95
+    assert np.array_equal(out.real, plain.real)
+    with pytest.raises(SolverError, match="fEf has no complete template"):
+        from tropdeg.solvers.builtin import template_path
+
+        template_path("fEf", complete=True)

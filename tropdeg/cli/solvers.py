@@ -411,12 +411,16 @@ def cmd_list(args: argparse.Namespace) -> int:
         prov: dict[str, Any] = tpl.provenance if tpl is not None else {}
         recorded = prov.get("scenes")
         scenes: dict[str, Any] = recorded if isinstance(recorded, dict) else {}
+        complete = None
+        if s.complete is not None and template_path(s.name, complete=True).exists():
+            complete = list(load_template(template_path(s.name, complete=True)).shape)
         rows.append(
             {
                 "name": s.name,
                 "model": s.model,
                 "description": s.description,
                 "template": list(tpl.shape) if tpl is not None else None,
+                "complete_template": complete,
                 "solutions": tpl.problem.n_solutions if tpl is not None else None,
                 "basis": len(tpl.basis) if tpl is not None else None,
                 "formulation": _formulation(prov) if tpl is not None else None,
@@ -452,6 +456,11 @@ def cmd_list(args: argparse.Namespace) -> int:
             f"{timing}  {pub or '-'}"
         )
         lines.append(f"        {r['description']}")
+        if r["complete_template"]:
+            lines.append(
+                f"        complete template {'×'.join(map(str, r['complete_template']))}: the "
+                "real-root counts (solve_batch_complete)"
+            )
     emit(args, {"solvers": rows}, lines)
     return 0
 

@@ -187,9 +187,15 @@ def solve_batch(solver: Any, pairs: np.ndarray, refine: int = 0) -> Solutions:
 
     The solver's result (``tropdeg.solvers.BatchSolutions``) has ``X`` (B, S, 3, 3),
     ``lam`` (B, S, r) or (B, S), ``f`` (B, S) or None, ``real`` (B, S) and ``failed`` (B,).
-    A solution is valid if X and every λ are finite.
+    A solution is valid if X and every λ are finite.  A tropdeg solver solves by
+    ``solve_batch_complete`` (the counts need every real solution: a built-in whose template
+    may lose some solves those scenes again by its complete template).
     """
-    result = solver.solve_batch(pairs, residuals=False, refine=refine)
+    complete = getattr(solver, "solve_batch_complete", None)
+    if callable(complete):
+        result = complete(pairs, refine=refine)
+    else:
+        result = solver.solve_batch(pairs, residuals=False, refine=refine)
     x = np.asarray(result.X)
     lam = np.asarray(result.lam)
     if lam.ndim == 2:

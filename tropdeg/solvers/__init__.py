@@ -19,6 +19,10 @@ API (one calling shape for all solvers, PoseLib-like)::
     real.X, real.f, real.lam, real.residual    # (R, 3, 3), (R,)|None, (R, r), (R,); E on request
     batch = solver.solve_batch(pairs_b)        # pairs_b: (B, n, 2, 2); the same arrays with a
     batch.failed                               # leading B, and (B,) failure flags
+    every = solver.solve_batch_complete(pairs_b)   # for counting real solutions: each
+    every.certified                            # instance certified to hold all deg X_[u]
+                                               # points (ts.certified), else solved again
+                                               # by the solver's complete template
     system = solver.system(pairs_rational)     # exact equations of X_[u] ∩ L (for msolve):
     system.variables, system.polynomials       # names g1..gn, polynomial strings over QQ
 
@@ -71,6 +75,7 @@ from tropdeg.solvers.solver import (
     RealSolutions,
     Solutions,
     Solver,
+    certified,
 )
 
 __all__ = [
@@ -87,5 +92,6 @@ __all__ = [
     "Solver",
     "builtin_names",
     "builtin_solver",
+    "certified",
     "estimate",
 ]

@@ -30,6 +30,7 @@ __all__ = [
     "RealSolutions",
     "Solutions",
     "Solver",
+    "certified",
     "parameter_index",
     "parameter_values",
     "refine_near_real",
@@ -172,6 +173,9 @@ class BatchSolutions:
     failed: np.ndarray
     parameters: tuple[str, ...]
     deficient: np.ndarray | None = None
+    certified: np.ndarray | None = None
+    """(B,) from :meth:`Solver.solve_batch_complete`: the instance's solutions are all of
+    X_[u] ∩ L (:func:`certified`); None from :meth:`Solver.solve_batch`."""
 
     def __len__(self) -> int:
         return int(self.X.shape[0])
@@ -226,7 +230,15 @@ class Solver:
     (7, 23, (103, 126))
     """
 
-    def __init__(self, template: Template, method: str | None = None, checked: bool = True) -> None:
+    def __init__(
+        self,
+        template: Template,
+        method: str | None = None,
+        checked: bool = True,
+        complete: Solver | None = None,
+    ) -> None:
+        if complete is not None and complete.problem != template.problem:
+            raise SolverError("a complete solver must solve the same problem")
         if method is None:
             method = template.elimination
         if method not in ("lu", "qr", "colpiv"):
@@ -240,6 +252,9 @@ class Solver:
         (always for the shipped solvers; for a file, see :meth:`from_file`)."""
         self.method = method
         self.problem: Problem = template.problem
+        self.complete = complete
+        """The solver of :meth:`solve_batch_complete` where this one's solutions are not
+        certified complete (a built-in's ``<name>_complete.json``), or None."""
         self._spec = cam.ConstraintSpec(self.problem)
         # index arrays that _finish needs on every call
         self._xi = np.array(self.problem.matrix_index(), dtype=np.intp)
@@ -473,6 +488,33 @@ class Solver:
         arr = cam.check_pairs(self.problem, pairs, batch=True)
         return self._solve(arr, residuals, refine)
 
+    def solve_batch_complete(self, pairs: object, refine: int = 2) -> BatchSolutions:
+        """:meth:`solve_batch` with every instance's solutions certified complete, for
+        counting real solutions (Section 5.2's statistics).
+
+        The instances whose solutions :func:`certified` does not certify are solved again
+        by :attr:`complete` (if this solver has one) and certified in turn; ``certified``
+        of the result says which instances hold all deg X_[u] points.  A template chosen
+        for solving may lose real solutions that no scene could give (8pt F+λ's 28×39 loses
+        some with |λ| in the hundreds on 6 % of scenes; its 194×210 loses none), and its
+        complete template costs only where that happens.
+        """
+        arr = cam.check_pairs(self.problem, pairs, batch=True)
+        steps = _steps(refine)
+        out = self._solve(arr, True, steps)
+        ok = certified(out, self.n_solutions)
+        if self.complete is not None and not ok.all():
+            again = np.flatnonzero(~ok)
+            redo = self.complete._solve(arr[again], True, steps)
+            fields = ("X", "E", "f", "lam", "real", "residual", "m", "failed", "deficient")
+            for name in fields:
+                mine, theirs = getattr(out, name), getattr(redo, name)
+                if mine is not None and theirs is not None:
+                    mine[again] = theirs
+            ok[again] = certified(redo, self.n_solutions)
+        object.__setattr__(out, "certified", ok)
+        return out
+
     def _solve(self, arr: np.ndarray, residuals: bool, refine: int) -> BatchSolutions:
         prob = self.problem
         sl, sr = cam.scales(prob, arr)
@@ -618,6 +660,41 @@ class Solver:
             kernel=tuple(tuple(Fraction(v) for v in row) for row in kern),
             chart=prob.variables[free[-1]],
         )
+
+
+CERTIFY_RESIDUAL = 1e-6
+"""The largest relative residual of a certified point (:func:`certified`)."""
+CERTIFY_SEPARATION = 1e-8
+"""The least 1 − |⟨m̂_i, m̂_j⟩| between two certified points (unit vectors m̂)."""
+
+
+def certified(out: BatchSolutions, n_solutions: int) -> np.ndarray:
+    """(B,): whether each instance's solutions are all the points of X_[u] ∩ L.
+
+    For generic data X_[u] ∩ L is deg X_[u] points (``n_solutions``; the template's count
+    for an overdetermined cut).  An instance that holds that many points m, each a zero of
+    the generators of I(X_[u]) to a relative residual of at most :data:`CERTIFY_RESIDUAL`
+    (they lie on L by construction) and pairwise distinct (1 − |⟨m̂_i, m̂_j⟩| above
+    :data:`CERTIFY_SEPARATION`), holds them all, up to rounding: no point is lost and none
+    is counted twice.  Its real ones are then counted right when their number has the
+    parity of deg X_[u] (the non-real points of real data come in conjugate pairs).  The
+    instances that fail are not wrong, only uncertified.  The residuals must have been
+    computed (``residuals=True``).
+    """
+    m = np.asarray(out.m)
+    failed = np.asarray(out.failed, dtype=bool)
+    b = m.shape[0]
+    if m.ndim != 3 or m.shape[1] != n_solutions:
+        return np.zeros(b, dtype=bool)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        res = np.asarray(out.residual, dtype=np.float64)
+        small = np.all(res <= CERTIFY_RESIDUAL, axis=1)
+        unit = m / np.linalg.norm(m, axis=-1, keepdims=True)
+        gram = np.abs(np.einsum("bik,bjk->bij", unit.conj(), unit))
+        gram[:, np.arange(n_solutions), np.arange(n_solutions)] = 0.0
+        distinct = 1.0 - gram.max(axis=(1, 2), initial=0.0) > CERTIFY_SEPARATION
+    parity = np.asarray(out.real).sum(axis=1) % 2 == n_solutions % 2
+    return ~failed & small & distinct & parity & np.isfinite(m).all(axis=(1, 2))
 
 
 def parameter_index(problem: Problem) -> list[tuple[np.ndarray, np.ndarray]]:

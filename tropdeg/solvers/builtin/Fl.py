@@ -3,13 +3,15 @@
 
     (u_l, v_l, 1 + λ r_l²) F (u_r, v_r, 1 + λ r_r²)ᵀ = 0.
 
-The template is the paper's construction (Section 5.1: eq. (26), the quotient basis B and
-R = γ_a·B), 194×210.  An elimination of the duplicated coordinates (unknowns f13, f23, λ in
-the chart f33 = 1, as in the published solvers: Kukelova–Pajdla; autogen 32×50, Martyushev
-19×39) gave a template of 28×39 that found the truth on 99.8% of 10,000 scenes, but its
-real solutions agreed with msolve's exact counts on only 377 of 400 scenes (this one: 400
-of 400): it loses real solutions, 3.7% of scenes with the wrong parity.  The generator
-now rejects such templates (``max_wrong_parity``), so the search keeps this one.
+The template is an elimination of the duplicated coordinates, as in the published solvers
+(unknowns f13, f23, λ in the chart f33 = 1; action 1/λ, a redundant solving set of 29 for 16
+solutions): 28×39, within autogen's 32×50, beside Martyushev's 19×39.  It finds the truth on
+99.8 % of scenes, a thousand times more accurately before refinement than the paper's
+construction, but on about 6 % of scenes it loses real solutions with |λ| in the hundreds,
+which no camera gives and the real-root statistics count.  So the paper's construction
+(Section 5.1: eq. (26), the quotient basis, R = γ_a·B; 194×210) ships beside it as the
+complete template, ``Fl_complete.json``: ``solve_batch_complete`` (the real-root experiments)
+solves with it the 15 % of scenes whose solutions the 28×39 does not certify complete.
 """
 
 from __future__ import annotations
@@ -24,6 +26,11 @@ SPEC = BuiltinSpec(
     camera=Camera((0,), (0,), "", False),
     description="8pt F+λ, one shared λ (Example 1.1, Table 1's F_[u], 16 solutions)",
     scenes="two-view",
-    build={"formulation": "nullspace", "basis": "standard"},
+    build={
+        "formulation": {"unknowns": ["x13", "x23", "l"], "chart": "x33"},
+        "actions": ["1/l"],
+        "max_wrong_parity": 1.0,
+    },
+    complete={"formulation": "nullspace", "basis": "standard"},
     published={"autogen": "32×50", "martyushev": "19×39"},
 )

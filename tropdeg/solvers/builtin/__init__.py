@@ -45,21 +45,31 @@ def spec(name: str) -> BuiltinSpec:
     return _BY_NAME[name]
 
 
-def template_path(name: str) -> Path:
-    """The shipped template of the built-in solver ``name``, beside its module."""
-    return HOME / f"{spec(name).name}.json"
+def template_path(name: str, complete: bool = False) -> Path:
+    """The shipped template of the built-in solver ``name``, beside its module; with
+    ``complete``, its complete template (:attr:`BuiltinSpec.complete`)."""
+    s = spec(name)
+    if complete and s.complete is None:
+        raise SolverError(f"the built-in solver {name} has no complete template")
+    return HOME / (f"{s.name}_complete.json" if complete else f"{s.name}.json")
 
 
 @cache
 def builtin_solver(name: str) -> Any:
-    """The built-in solver ``name`` (one of :func:`builtin_names`), from its template."""
+    """The built-in solver ``name`` (one of :func:`builtin_names`), from its template, with
+    its complete template if it has one (:attr:`BuiltinSpec.complete`)."""
     from tropdeg.solvers.solver import Solver
     from tropdeg.solvers.template import load_template
 
-    path = template_path(name)
-    if not path.exists():
-        raise SolverError(
-            f"the template of {name} is not shipped in this installation; build it with "
-            "scripts/build_solvers.py"
-        )
-    return Solver(load_template(path))  # shipped with tropdeg: trusted, as its fans are
+    paths = [template_path(name)]
+    if spec(name).complete is not None:
+        paths.append(template_path(name, complete=True))
+    for path in paths:
+        if not path.exists():
+            raise SolverError(
+                f"the template {path.name} of {name} is not shipped in this installation; "
+                "build it with scripts/build_solvers.py"
+            )
+    # shipped with tropdeg: trusted, as its fans are
+    complete = Solver(load_template(paths[1])) if len(paths) > 1 else None
+    return Solver(load_template(paths[0]), complete=complete)

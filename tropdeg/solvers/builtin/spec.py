@@ -32,7 +32,12 @@ class BuiltinSpec:
     ``build``: the options of :func:`tropdeg.solvers.generator.build_template` that made the
     shipped template (the formulation, the basis, the actions, the time budget);
     ``published``: sizes of other generators for the same problem ({"paper": "103×126",
-    "autogen": "32×50", "martyushev": "19×39"}).
+    "autogen": "32×50", "martyushev": "19×39"}).  ``complete``: for a template that finds
+    the truth but may lose other real solutions (one chosen for solving, not for counting),
+    the options that built its *complete* template, ``<name>_complete.json``, which
+    :meth:`~tropdeg.solvers.solver.Solver.solve_batch_complete` solves where the solutions
+    of the first are not certified complete (:func:`~tropdeg.solvers.solver.certified`):
+    the real-root statistics need every real solution.
     """
 
     name: str
@@ -43,6 +48,7 @@ class BuiltinSpec:
     scenes: str = "two-view"
     build: dict[str, Any] = field(default_factory=dict)
     published: dict[str, str] = field(default_factory=dict)
+    complete: dict[str, Any] | None = None
 
     @property
     def paper(self) -> str:
