@@ -281,19 +281,19 @@ def test_certified_takes_every_point_distinct_and_a_zero() -> None:
 
     from tropdeg.solvers.solver import certified
 
-    complete = builtin_solver("Fl").complete
-    assert complete is not None
-    out = complete.solve_batch(_fl_scenes(40, 5))
-    ok = certified(out, 16)
-    assert ok.mean() >= 0.9
-    b = int(np.flatnonzero(ok)[0])
-    one = {k: getattr(out, k)[b : b + 1].copy() for k in ("m", "residual", "real", "failed")}
-    base = replace(out, **one)
+    solver = builtin_solver("Fl")
+    pairs = _fl_scenes(40, 5)
+    out = solver.solve_batch_complete(pairs)
+    assert out.certified is not None and out.certified.mean() >= 0.95
+    b = int(np.flatnonzero(out.certified)[0])
+    one = {k: getattr(out, k)[b : b + 1].copy() for k in ("m", "real", "failed")}
+    # the residuals of the refined points (solve_batch_complete certifies those)
+    base = replace(out, **one, residual=np.zeros((1, 16)))
     assert certified(base, 16)[0]
     m = one["m"].copy()
     m[0, 1] = m[0, 0]
     assert not certified(replace(base, m=m), 16)[0]
-    res = one["residual"].copy()
+    res = np.zeros((1, 16))
     res[0, 3] = 1e-3
     assert not certified(replace(base, residual=res), 16)[0]
     real = one["real"].copy()
@@ -319,6 +319,24 @@ def test_the_complete_path_counts_what_the_complete_template_counts() -> None:
     assert np.array_equal(n_out[out.certified], n_ref[out.certified])
     assert np.any(n_alone != n_ref)  # the finding the complete template answers
     assert alone.certified is None
+
+
+def test_a_spurious_complex_pair_in_place_of_two_real_solutions_is_not_certified() -> None:
+    """On this scene the 28×39 returns λ = 26.87 ± 1.75i where the two real solutions
+    λ = 24.56 and 29.49 are (msolve counts 12 real on its rounded pairs): the pair's
+    unrefined residual, 9e-7, is as small as a true pair's, so the certificate refines every
+    point first; the scene is solved again by the complete template."""
+    from tropdeg.solvers.scenes import two_view
+
+    solver = builtin_solver("Fl")
+    pairs = two_view(solver.problem, 500, seed=4).pairs[232:233]
+    alone = solver.solve_batch(pairs)
+    every = solver.solve_batch_complete(pairs)
+    # 10 real here (the pair); another BLAS may round it otherwise, never to more than 12
+    assert int(alone.real.sum()) <= 12 and int(every.real.sum()) == 12
+    assert every.certified is not None and every.certified[0]
+    lam = np.sort(every.lam[0, every.real[0], 0].real)
+    assert np.any(np.abs(lam - 24.56) < 0.01) and np.any(np.abs(lam - 29.49) < 0.01)
 
 
 def test_a_solver_without_a_complete_template_only_certifies() -> None:

@@ -492,17 +492,20 @@ class Solver:
         """:meth:`solve_batch` with every instance's solutions certified complete, for
         counting real solutions (Section 5.2's statistics).
 
-        The instances whose solutions :func:`certified` does not certify are solved again
-        by :attr:`complete` (if this solver has one) and certified in turn; ``certified``
-        of the result says which instances hold all deg X_[u] points.  A template chosen
-        for solving may lose real solutions that no scene could give (8pt F+λ's 28×39 loses
-        some with |λ| in the hundreds on 6 % of scenes; its 194×210 loses none), and its
-        complete template costs only where that happens.
+        An instance is certified when its points, refined by :data:`CERTIFY_STEPS`
+        Gauss–Newton steps (the complex ones too), pass :func:`certified` and are real
+        where the returned ones are; the points returned are those of ``refine`` steps, as
+        :meth:`solve_batch` gives them.  The instances not certified are solved again by
+        :attr:`complete` (if this solver has one) and certified in turn; ``certified`` of
+        the result says which instances hold all deg X_[u] points.  A template chosen for
+        solving may lose real solutions that no scene could give (8pt F+λ's 28×39 loses some
+        with |λ| in the hundreds on 6 % of scenes; its 194×210 loses none), and its complete
+        template costs only where that happens.
         """
         arr = cam.check_pairs(self.problem, pairs, batch=True)
         steps = _steps(refine)
         out = self._solve(arr, True, steps)
-        ok = certified(out, self.n_solutions)
+        ok = self._certify(arr, out)
         if self.complete is not None and not ok.all():
             again = np.flatnonzero(~ok)
             redo = self.complete._solve(arr[again], True, steps)
@@ -511,9 +514,34 @@ class Solver:
                 mine, theirs = getattr(out, name), getattr(redo, name)
                 if mine is not None and theirs is not None:
                     mine[again] = theirs
-            ok[again] = certified(redo, self.n_solutions)
+            ok[again] = self._certify(arr[again], redo)
         object.__setattr__(out, "certified", ok)
         return out
+
+    def _certify(self, arr: np.ndarray, out: BatchSolutions) -> np.ndarray:
+        """:func:`certified` of ``out``'s points refined by :data:`CERTIFY_STEPS`
+        Gauss–Newton steps in complex arithmetic (a pair of spurious complex points close to
+        two lost real ones can have an unrefined residual as small as a true pair's), and
+        the same points real before and after."""
+        from dataclasses import replace
+
+        from tropdeg.solvers.online import refine as gauss_newton
+
+        prob = self.problem
+        sl, sr = cam.scales(prob, arr)
+        scaled = arr.copy()
+        scaled[:, :, 0, :] *= sl[:, None, None]
+        scaled[:, :, 1, :] *= sr[:, None, None]
+        kernel, _ = cam.null_space(cam.constraint_matrix(prob, scaled, self._spec))
+        good = np.isfinite(out.m).all(axis=(1, 2)) & ~out.failed
+        m = np.where(good[:, None, None], out.m, 1.0).astype(np.complex128)
+        with np.errstate(all="ignore"):
+            kernel = kernel.astype(np.complex128)
+            m = unit_phase(gauss_newton(self.online.evaluator, kernel, m, CERTIFY_STEPS))
+            real = (np.abs(m.imag).max(axis=-1) <= REAL_TOL) & good[:, None]
+            res = relative_residuals(prob, m, self.online.residual_evaluator)
+        view = replace(out, m=m, residual=res, real=real, failed=out.failed | ~good)
+        return certified(view, self.n_solutions) & np.all(real == out.real, axis=1)
 
     def _solve(self, arr: np.ndarray, residuals: bool, refine: int) -> BatchSolutions:
         prob = self.problem
@@ -662,8 +690,12 @@ class Solver:
         )
 
 
-CERTIFY_RESIDUAL = 1e-6
-"""The largest relative residual of a certified point (:func:`certified`)."""
+CERTIFY_RESIDUAL = 1e-9
+"""The largest relative residual of a certified point (:func:`certified`), after
+:data:`CERTIFY_STEPS` Gauss–Newton steps."""
+CERTIFY_STEPS = 2
+"""The Gauss–Newton steps of every point before :meth:`Solver.solve_batch_complete`
+certifies it."""
 CERTIFY_SEPARATION = 1e-8
 """The least 1 − |⟨m̂_i, m̂_j⟩| between two certified points (unit vectors m̂)."""
 

@@ -11,7 +11,7 @@ construction, but on about 6 % of scenes it loses real solutions with |λ| in th
 which no camera gives and the real-root statistics count.  So the paper's construction
 (Section 5.1: eq. (26), the quotient basis, R = γ_a·B; 194×210) ships beside it as the
 complete template, ``Fl_complete.json``: ``solve_batch_complete`` (the real-root experiments)
-solves with it the 15 % of scenes whose solutions the 28×39 does not certify complete.
+solves with it the 10 % of scenes whose solutions the 28×39 does not certify complete.
 """
 
 from __future__ import annotations
