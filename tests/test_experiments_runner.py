@@ -374,3 +374,18 @@ def test_manifests_round_trip_and_old_files_aim_at_the_centre() -> None:
     assert small(certify=True).manifest()["experiment"]["grid_bits"] == 12
     with pytest.raises(ExperimentError, match="aim"):
         small(aim="sky")
+
+
+def test_a_solver_with_a_complete_template_counts_every_real_solution() -> None:
+    """Fl's 28×39 gives a spurious complex pair for two real solutions on this scene (see
+    tests/test_solvers_solver.py); the experiments count by solve_batch_complete, which
+    solves it again by the 194×210: 12 real, as the 194×210 alone and msolve count."""
+    from tropdeg.solvers import builtin_solver
+    from tropdeg.solvers.scenes import two_view
+
+    solver = builtin_solver("Fl")
+    pairs = two_view(solver.problem, 500, seed=4).pairs[230:235]
+    counted = runner.solve_batch(solver, pairs)
+    alone = solver.complete.solve_batch(pairs)
+    assert np.array_equal(counted.real.sum(axis=1), alone.real.sum(axis=1))
+    assert int(counted.real[2].sum()) == 12

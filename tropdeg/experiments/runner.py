@@ -187,13 +187,13 @@ def solve_batch(solver: Any, pairs: np.ndarray, refine: int = 0) -> Solutions:
 
     The solver's result (``tropdeg.solvers.BatchSolutions``) has ``X`` (B, S, 3, 3),
     ``lam`` (B, S, r) or (B, S), ``f`` (B, S) or None, ``real`` (B, S) and ``failed`` (B,).
-    A solution is valid if X and every λ are finite.  A tropdeg solver solves by
-    ``solve_batch_complete`` (the counts need every real solution: a built-in whose template
-    may lose some solves those scenes again by its complete template).
+    A solution is valid if X and every λ are finite.  A solver with a complete template
+    (a built-in whose template may lose real solutions) solves by ``solve_batch_complete``:
+    the counts need every real solution, and the scenes its template does not certify
+    complete are solved again by the complete one.
     """
-    complete = getattr(solver, "solve_batch_complete", None)
-    if callable(complete):
-        result = complete(pairs, refine=refine)
+    if getattr(solver, "complete", None) is not None:
+        result = solver.solve_batch_complete(pairs, refine=refine)
     else:
         result = solver.solve_batch(pairs, residuals=False, refine=refine)
     x = np.asarray(result.X)
