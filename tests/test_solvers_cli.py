@@ -65,8 +65,24 @@ def test_solve_prints_the_true_solution(tmp_path: Path, capsys: pytest.CaptureFi
     assert best["f"] == pytest.approx(scene.f[0], rel=1e-8)
     assert best["residual"] < 1e-8
     assert np.abs(np.abs(np.vdot(np.array(best["E"]), scene.E[0])) - 1) < 1e-8
+    assert data["certified"] is True  # 23 distinct zeros: every solution (solve_batch_complete)
     assert main(["solve", "--solver", "fEl", "--points", str(path)]) == 0
-    assert "real of 23 complex solutions" in capsys.readouterr().out
+    assert "real of 23 complex solutions, all certified" in capsys.readouterr().out
+
+
+def test_solve_counts_fls_real_solutions_with_its_complete_template(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The scene where Fl's 28×39 gives a spurious complex pair for two real solutions
+    (tests/test_solvers_solver.py): tropdeg solve prints all 12 real ones, certified."""
+    from tropdeg.solvers import builtin_solver
+    from tropdeg.solvers.scenes import two_view
+
+    pairs = two_view(builtin_solver("Fl").problem, 500, seed=4).pairs[232]
+    path = _pairs_file(tmp_path, pairs.tolist())
+    assert main(["solve", "--solver", "Fl", "--points", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["certified"] is True and len(data["solutions"]) == 12
 
 
 @pytest.mark.parametrize(

@@ -639,12 +639,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
         return _solve_declared(args, solver)
     if args.points is None:
         raise SolverError("give the point pairs with --points FILE")
-    pairs = _read_pairs(args.points)
-    sols = solver.solve(np.array(pairs, dtype=float))
+    pairs = np.array(_read_pairs(args.points), dtype=float)
+    sols = solver.solve(pairs)  # bad data: its one-line error
+    certified = False
+    if not sols.failed:
+        # every solution, certified by the degree (a solver with a complete template solves
+        # again where its own does not certify them)
+        every = solver.solve_batch_complete(pairs[None])
+        sols, certified = every[0], bool(every.certified is not None and every.certified[0])
     real = sols.real_solutions()
     data = {
         "solutions": [r.to_json() for r in real],
         "complex_solutions": len(sols),
+        "certified": certified,
         "failed": sols.failed,
         "equations_checked": solver.checked,
     }
@@ -652,6 +659,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     lines = [
         f"{printable(solver.name)}: {len(real)} real of {len(sols)} complex solutions"
         + (" (elimination failed: degenerate data)" if sols.failed else "")
+        + ("" if sols.failed else ", all certified" if certified else ", not certified complete")
     ]
     if not solver.checked:
         lines.append(
