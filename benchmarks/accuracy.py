@@ -19,12 +19,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # run from the root
 
-import numpy as np
-
 
 def main(argv: list[str] | None = None) -> int:
     from tropdeg.solvers import builtin_names, builtin_solver
-    from tropdeg.solvers.scenes import truth_error_parts, truth_errors, two_view
+    from tropdeg.solvers.generator import scene_accuracy
+    from tropdeg.solvers.scenes import two_view
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenes", type=int, default=10000)
@@ -37,18 +36,12 @@ def main(argv: list[str] | None = None) -> int:
     for name in names:
         solver = builtin_solver(name)
         sc = two_view(solver.problem, args.scenes, args.seed)
-        with np.errstate(all="ignore"):
-            found = truth_errors(solver.problem, sc, solver.solve_batch(sc.pairs, residuals=False))
-            raw = truth_error_parts(
-                solver.problem, sc, solver.solve_batch(sc.pairs, residuals=False, refine=0)
-            )
-        medians = [
-            float(np.median(np.log10(np.maximum(v, 1e-17)))) for k, v in raw.items() if k != "error"
-        ]
+        # the generator's own measure (found, raw found, raw median), the same one it keeps
+        acc = scene_accuracy(solver.template, sc)
         shape = "×".join(map(str, solver.template.shape))
         print(
-            f"| `{name}` | {shape} | {len(solver.template.basis)} | {np.mean(found < 1e-6):.2%} "
-            f"| {np.mean(raw['error'] < 1e-6):.2%} | {max(medians):.1f} |",
+            f"| `{name}` | {shape} | {len(solver.template.basis)} | {acc['found']:.2%} "
+            f"| {acc['raw_found']:.2%} | {acc['raw_median']:.1f} |",
             flush=True,
         )
     return 0

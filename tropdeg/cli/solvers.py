@@ -412,8 +412,9 @@ def cmd_list(args: argparse.Namespace) -> int:
         recorded = prov.get("scenes")
         scenes: dict[str, Any] = recorded if isinstance(recorded, dict) else {}
         complete = None
-        if s.complete is not None and template_path(s.name, complete=True).exists():
-            complete = list(load_template(template_path(s.name, complete=True)).shape)
+        if s.complete is not None:
+            cpath = template_path(s.name, complete=True)
+            complete = list(load_template(cpath).shape) if cpath.exists() else None
         rows.append(
             {
                 "name": s.name,
@@ -639,14 +640,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
         return _solve_declared(args, solver)
     if args.points is None:
         raise SolverError("give the point pairs with --points FILE")
-    pairs = np.array(_read_pairs(args.points), dtype=float)
-    sols = solver.solve(pairs)  # bad data: its one-line error
-    certified = False
-    if not sols.failed:
-        # every solution, certified by the degree (a solver with a complete template solves
-        # again where its own does not certify them)
-        every = solver.solve_batch_complete(pairs[None])
-        sols, certified = every[0], bool(every.certified is not None and every.certified[0])
+    # every solution, certified by the degree (a solver with a complete template solves
+    # again where its own does not certify them); bad data: solve's one-line errors
+    sols = solver.solve_complete(np.array(_read_pairs(args.points), dtype=float))
+    certified = bool(sols.certified)
     real = sols.real_solutions()
     data = {
         "solutions": [r.to_json() for r in real],

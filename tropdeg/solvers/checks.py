@@ -72,9 +72,7 @@ def self_check(tpl: Template, attempts: int = 3) -> bool:
         if solved is None:
             continue
         mn, res = solved
-        dist = np.linalg.norm(mn[:, None, :] - mn[None, :, :], axis=-1)
-        dist[np.diag_indices(len(mn))] = np.inf
-        if np.all(res < 1e-6) and dist.min() > 1e-6 and _count_holds(tpl, c):
+        if np.all(res < 1e-6) and _n_distinct(mn) == len(mn) and _count_holds(tpl, c):
             return True
     return False
 
@@ -108,13 +106,15 @@ def _count_holds(tpl: Template, c: np.ndarray) -> bool:
     if solved is None:
         return False
     mn, res = solved
-    good = mn[np.isfinite(res) & (res < 1e-6)]
-    distinct = sum(
-        1
-        for i in range(len(good))
-        if all(np.linalg.norm(good[i] - good[j]) > 1e-6 for j in range(i))
+    return _n_distinct(mn[np.isfinite(res) & (res < 1e-6)]) == tpl.problem.n_solutions
+
+
+def _n_distinct(mn: np.ndarray) -> int:
+    """The number of distinct points among ``mn`` (S, N+1) (:func:`_refined_points`'
+    normalisation): those farther than 1e-6 from every one before them."""
+    return sum(
+        1 for i in range(len(mn)) if all(np.linalg.norm(mn[i] - mn[j]) > 1e-6 for j in range(i))
     )
-    return distinct == tpl.problem.n_solutions
 
 
 def require_self_check(tpl: Template, source: str) -> None:

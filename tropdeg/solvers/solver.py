@@ -78,6 +78,9 @@ class Solutions:
     m: np.ndarray
     parameters: tuple[str, ...]
     failed: bool = False
+    certified: bool | None = None
+    """From :meth:`Solver.solve_complete`: the solutions are all of X_[u] ∩ L
+    (:func:`certified`); None from :meth:`Solver.solve`."""
 
     def __len__(self) -> int:
         return int(self.X.shape[0])
@@ -191,6 +194,7 @@ class BatchSolutions:
             m=self.m[b],
             parameters=self.parameters,
             failed=bool(self.failed[b]),
+            certified=None if self.certified is None else bool(self.certified[b]),
         )
 
 
@@ -451,7 +455,11 @@ class Solver:
     def _solve_numpy(self, pairs: object, steps: int) -> Solutions:
         """:meth:`solve` by the batch path (no C kernels, or a template it does not run)."""
         arr = cam.check_pairs(self.problem, pairs)
-        out = self._solve(arr[None], True, steps)
+        return self._one(self._solve(arr[None], True, steps))
+
+    def _one(self, out: BatchSolutions) -> Solutions:
+        """The solutions of a batch of one instance, as :meth:`solve` gives them (a
+        rank-deficient constraint matrix raises; a failed elimination has none)."""
         if out.deficient is not None and out.deficient[0]:
             raise SolverError(_DEFICIENT.format(n=self.problem.n_pairs))
         one = out[0]
@@ -504,46 +512,54 @@ class Solver:
         """
         arr = cam.check_pairs(self.problem, pairs, batch=True)
         steps = _steps(refine)
-        out = self._solve(arr, True, steps)
-        ok = self._certify(arr, out)
+        out, kernel = self._solve_kernel(arr, True, steps)
+        ok = self._certify(kernel, out)
         if self.complete is not None and not ok.all():
             again = np.flatnonzero(~ok)
-            redo = self.complete._solve(arr[again], True, steps)
+            # the same problem: the same normalisation and null spaces
+            redo, _ = self.complete._solve_kernel(arr[again], True, steps)
             fields = ("X", "E", "f", "lam", "real", "residual", "m", "failed", "deficient")
             for name in fields:
                 mine, theirs = getattr(out, name), getattr(redo, name)
                 if mine is not None and theirs is not None:
                     mine[again] = theirs
-            ok[again] = self._certify(arr[again], redo)
+            ok[again] = self._certify(kernel[again], redo)
         object.__setattr__(out, "certified", ok)
         return out
 
-    def _certify(self, arr: np.ndarray, out: BatchSolutions) -> np.ndarray:
+    def solve_complete(self, pairs: object, refine: int = 2) -> Solutions:
+        """:meth:`solve_batch_complete` of one instance, pairs (n, 2, 2), with the checks
+        and errors of :meth:`solve`; ``certified`` says whether the solutions are all of
+        X_[u] ∩ L (``tropdeg solve``)."""
+        arr = cam.check_pairs(self.problem, pairs)
+        return self._one(self.solve_batch_complete(arr[None], refine))
+
+    def _certify(self, kernel: np.ndarray, out: BatchSolutions) -> np.ndarray:
         """:func:`certified` of ``out``'s points refined by :data:`CERTIFY_STEPS`
-        Gauss–Newton steps in complex arithmetic (a pair of spurious complex points close to
-        two lost real ones can have an unrefined residual as small as a true pair's), and
-        the same points real before and after."""
+        Gauss–Newton steps in complex arithmetic on the null spaces ``kernel`` (a pair of
+        spurious complex points close to two lost real ones can have an unrefined residual
+        as small as a true pair's), and the same points real before and after."""
         from dataclasses import replace
 
         from tropdeg.solvers.online import refine as gauss_newton
 
-        prob = self.problem
-        sl, sr = cam.scales(prob, arr)
-        scaled = arr.copy()
-        scaled[:, :, 0, :] *= sl[:, None, None]
-        scaled[:, :, 1, :] *= sr[:, None, None]
-        kernel, _ = cam.null_space(cam.constraint_matrix(prob, scaled, self._spec))
         good = np.isfinite(out.m).all(axis=(1, 2)) & ~out.failed
         m = np.where(good[:, None, None], out.m, 1.0).astype(np.complex128)
         with np.errstate(all="ignore"):
             kernel = kernel.astype(np.complex128)
             m = unit_phase(gauss_newton(self.online.evaluator, kernel, m, CERTIFY_STEPS))
             real = (np.abs(m.imag).max(axis=-1) <= REAL_TOL) & good[:, None]
-            res = relative_residuals(prob, m, self.online.residual_evaluator)
+            res = relative_residuals(self.problem, m, self.online.residual_evaluator)
         view = replace(out, m=m, residual=res, real=real, failed=out.failed | ~good)
         return certified(view, self.n_solutions) & np.all(real == out.real, axis=1)
 
     def _solve(self, arr: np.ndarray, residuals: bool, refine: int) -> BatchSolutions:
+        return self._solve_kernel(arr, residuals, refine)[0]
+
+    def _solve_kernel(
+        self, arr: np.ndarray, residuals: bool, refine: int
+    ) -> tuple[BatchSolutions, np.ndarray]:
+        """:meth:`_solve`, and the null spaces K (B, N+1, k) of the normalised constraints."""
         prob = self.problem
         sl, sr = cam.scales(prob, arr)
         scaled = arr.copy()
@@ -564,7 +580,7 @@ class Solver:
             mn = self._refine_real(mn, failed, kernel, refine)
         out = self._finish(mn, failed, sl, sr, residuals)
         object.__setattr__(out, "deficient", deficient)
-        return out
+        return out, kernel
 
     def _refine_real(
         self, mn: np.ndarray, failed: np.ndarray, kernel: np.ndarray, steps: int
