@@ -95,6 +95,26 @@ def test_a_resealed_template_with_other_rows_is_refused(tmp_path) -> None:  # ty
         Solver.from_file(path)
 
 
+def test_a_resealed_redundant_template_that_solves_one_instance_is_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Fl's 28×39 (a redundant solving set, 29 monomials for 16 solutions) with the
+    multiplier of one row changed still solves the first random instance of the self-check,
+    but not the second, and finds the truth on about 11 % of scenes: every instance must
+    pass.  Changing the first row's multiplier instead leaves a template that solves like the
+    shipped one (the same accuracy on 1,000 scenes): accepted."""
+    from tropdeg.solvers import Solver
+
+    def shift(row):  # type: ignore[no-untyped-def]
+        def doctor(data):  # type: ignore[no-untyped-def]
+            gen, mu = data["rows"][row]
+            data["rows"][row] = [gen, [mu[0] + 1, *mu[1:]]]
+
+        return doctor
+
+    with pytest.raises(SolverError, match="does not solve its own equations"):
+        Solver.from_file(_forged(tmp_path, "Fl", shift(3)))
+    Solver.from_file(_forged(tmp_path, "Fl", shift(0)))
+
+
 def test_a_template_of_a_user_model_is_checked_against_the_model_given(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """A template naming a model that is not built in: its equations are taken on trust
     (``checked`` False) unless the user gives the model, never a path from the file."""

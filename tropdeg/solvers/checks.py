@@ -58,23 +58,28 @@ def random_complex_kernels(problem: Problem, rng: np.random.Generator, batch: in
 
 
 def self_check(tpl: Template, attempts: int = 3) -> bool:
-    """Whether the template solves its own equations: on one of ``attempts`` random complex
-    instances (a generic L, seeded), all deg X_[u] solutions, after two Gauss–Newton steps,
-    have a relative residual below 1e-6 and are distinct.
+    """Whether the template solves its own equations: on each of ``attempts`` random complex
+    instances (a generic L, seeded) where its elimination does not fail, and on one at least,
+    all deg X_[u] solutions, after two Gauss–Newton steps, have a relative residual below
+    1e-6 and are distinct.
 
     A template whose rows, columns or basis were altered (its checksum resealed) fails it:
-    its eigenvectors are not the points of X_[u] ∩ L.
+    its eigenvectors are not the points of X_[u] ∩ L.  Every instance must pass, not one of
+    them: 8pt F+λ's 28×39 with one row's multiplier changed still solves the first instance
+    (its redundant solving set has points to spare) and finds the truth on 11 % of scenes.
     """
     rng = np.random.default_rng(20260101)
+    solved_one = False
     for _ in range(attempts):
         c = random_complex_constraints(tpl.problem, rng, 1)
         solved = _refined_points(online(tpl), tpl.problem, c)
         if solved is None:
             continue
         mn, res = solved
-        if np.all(res < 1e-6) and _n_distinct(mn) == len(mn) and _count_holds(tpl, c):
-            return True
-    return False
+        if not (np.all(res < 1e-6) and _n_distinct(mn) == len(mn) and _count_holds(tpl, c)):
+            return False
+        solved_one = True
+    return solved_one
 
 
 def _refined_points(
